@@ -15,7 +15,8 @@ from fmus.common import airframe, mrp
 from fmus.ftadrc_controller import adrc_baseline, allocation, hosm_law
 from fmus.ftadrc_controller import feedback_linearization as fl
 from fmus.ftadrc_controller.controller import FtadrcParams, SampledController, instants_before
-from fmus.ftadrc_controller.fteso import (POLE_MODULUS, FtesoAxisGains, chain_update, injection)
+from fmus.ftadrc_controller.fteso import (POLE_MODULUS, FtesoAxisGains, chain_steps, chain_update,
+                                          injection)
 from fmus.ftadrc_controller.tracking_differentiator import (MrpTrackingDifferentiator, fhan,
                                                             fhan_reference)
 
@@ -263,7 +264,7 @@ def _observe(g, e1=0.0, e3=0.0, amp=5.0, w=20.0, h=1e-3, t_end=4.0, tol=0.5, swi
         t = k * h
         e = z1 + amp / w ** 2 * math.sin(w * t)
         j1, j2, j3, _ = injection(e, g) if switch is None else switch(e, g)
-        z1, z2, z3 = chain_update(z1, z2, z3, j1, j2, j3, 0.0, h)
+        z1, z2, z3 = chain_update(z1, z2, z3, j1, j2, j3, 0.0, chain_steps(h))
         err = abs(z3 - amp * math.sin(w * (t + h)))
         if not math.isfinite(err):
             return math.inf, math.inf
@@ -319,7 +320,7 @@ def test_fteso_small_error_zone_removes_the_arbitrary_bias():
         tail = []
         for k in range(20000):
             j = injection(z1, g)
-            z1, z2, z3 = chain_update(z1, z2, z3, j[0], j[1], j[2], 0.0, 1e-3)
+            z1, z2, z3 = chain_update(z1, z2, z3, j[0], j[1], j[2], 0.0, chain_steps(1e-3))
             if k >= 19000:
                 tail.append(z3)
         return sum(tail) / len(tail), max(tail) - min(tail)

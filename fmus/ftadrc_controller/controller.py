@@ -36,8 +36,8 @@ from fmus.common import airframe
 from fmus.ftadrc_controller.allocation import allocate
 from fmus.ftadrc_controller.feedback_linearization import (
     e_apply, e_inv_apply, euler_to_mrp, phi_bar, shadow_jacobian_apply)
-from fmus.ftadrc_controller.fteso import (FtesoAxisGains, chain_update, injection,
-                                          linear_eso_injection)
+from fmus.ftadrc_controller.fteso import (FtesoAxisGains, chain_steps, chain_update,
+                                          injection, linear_eso_injection)
 from fmus.ftadrc_controller.hosm_law import hosm_mu
 from fmus.ftadrc_controller.adrc_baseline import nlsef_mu
 from fmus.ftadrc_controller.tracking_differentiator import td_step, td_target
@@ -163,6 +163,7 @@ class SampledController:
         self.p = params
         h = params.sample_period
         self.h = h
+        self._chain = chain_steps(h)       # the observer update's powers of h
         self.gains = tuple(FtesoAxisGains.design(x, params.delta, params.epsilon, h,
                                                  params.hpole_max, w)
                            for x, w in zip(params.L, params.lin_bandwidth))
@@ -293,19 +294,20 @@ class SampledController:
 
         # 7. observer update to the next instant
         n_lev = 0
+        hs = self._chain
         if self.use_fteso:
             g = self.gains
             zz = []
             for i in range(3):
                 j1, j2, j3, lev = injection(z1[i] - x1[i], g[i])
                 n_lev += lev
-                zz.append(chain_update(z1[i], z2[i], z3[i], j1, j2, j3, mu_a[i], h))
+                zz.append(chain_update(z1[i], z2[i], z3[i], j1, j2, j3, mu_a[i], hs))
         else:
             wo = p.adrc_omega_o
             zz = []
             for i in range(3):
                 j1, j2, j3 = linear_eso_injection(z1[i] - x1[i], wo[i])
-                zz.append(chain_update(z1[i], z2[i], z3[i], j1, j2, j3, mu_a[i], h))
+                zz.append(chain_update(z1[i], z2[i], z3[i], j1, j2, j3, mu_a[i], hs))
         nz1 = (zz[0][0], zz[1][0], zz[2][0])
         nz2 = (zz[0][1], zz[1][1], zz[2][1])
         nz3 = (zz[0][2], zz[1][2], zz[2][2])

@@ -104,6 +104,17 @@ class FtesoAxisGains:
                    u1=l1 * w0, u2=l2 * w0 * w0, u3=l3 * w0 ** 3,
                    f_cap=hpole_max / hp, e_lin=min(e_lin, delta))
 
+    def __post_init__(self):
+        # the secant gains of the linear zone, `a_i e_lin^((3-i)/3) / e_lin` (the same products,
+        # in the same order, as evaluating them per sample)
+        if self.e_lin > 0.0:
+            k = 1.0 / self.e_lin
+            c = self.e_lin ** (1.0 / 3.0)
+            lin = (self.a1 * c * c * k, self.a2 * c * k, self.a3 * k)
+        else:
+            lin = (0.0, 0.0, 0.0)
+        object.__setattr__(self, "lin", lin)
+
     @property
     def w0(self) -> float:
         return self.u1 / LEVANT_LAMBDA[0]
@@ -115,9 +126,8 @@ def injection(e: float, g: FtesoAxisGains) -> tuple[float, float, float, bool]:
     ae = abs(e)
     if ae <= g.delta:                       # theta = 1 (O1: on |e|)
         if ae < g.e_lin:                    # sampled-gain cap at small errors (see module doc)
-            k = 1.0 / g.e_lin
-            c = g.e_lin ** (1.0 / 3.0)
-            return g.a1 * c * c * k * e, g.a2 * c * k * e, g.a3 * k * e, True
+            l1, l2, l3 = g.lin
+            return l1 * e, l2 * e, l3 * e, True
         c = ae ** (1.0 / 3.0)               # |e|^(1/3)
         sg = 1.0 if e > 0.0 else -1.0
         return g.a1 * c * c * sg, g.a2 * c * sg, g.a3 * sg, True
@@ -127,13 +137,19 @@ def injection(e: float, g: FtesoAxisGains) -> tuple[float, float, float, bool]:
     return g.u1 * f * e, g.u2 * f * f * e, g.u3 * f * f * f * e, False
 
 
+def chain_steps(h: float) -> tuple[float, float, float]:
+    """`(h, h^2/2, h^3/6)`: the sample period's powers that `chain_update` takes."""
+    return h, 0.5 * h * h, h * h * h / 6.0
+
+
 def chain_update(z1: float, z2: float, z3: float, g1: float, g2: float, g3: float,
-                 mu: float, h: float) -> tuple[float, float, float]:
+                 mu: float, steps: tuple[float, float, float]) -> tuple[float, float, float]:
     """Exact ZOH solution over `h` of `z1' = z2 - g1, z2' = z3 + mu - g2, z3' = -g3` with the
-    injections and `mu` held (O4's higher-order update)."""
+    injections and `mu` held (O4's higher-order update); `steps = chain_steps(h)`."""
+    h, h2, h3 = steps
     a2 = z3 + mu - g2
-    return (z1 + h * (z2 - g1) + 0.5 * h * h * a2 - (h * h * h / 6.0) * g3,
-            z2 + h * a2 - 0.5 * h * h * g3,
+    return (z1 + h * (z2 - g1) + h2 * a2 - h3 * g3,
+            z2 + h * a2 - h2 * g3,
             z3 - h * g3)
 
 

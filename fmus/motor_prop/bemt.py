@@ -347,33 +347,57 @@ class CoefficientTable:
         self._cq = cq.ravel().tolist()
         self._inv_dlc = 1.0 / self.dlc
         self._inv_dmu = 1.0 / self.dmu
+        self._alone = RotorTables([self])
 
     def __call__(self, lambda_c: float, mu: float) -> tuple[float, float]:
-        x = (lambda_c - self.lc0) * self._inv_dlc
-        y = (mu - self.mu0) * self._inv_dmu
-        nl, nm = self.n_lc - 1, self.n_mu - 1
-        if x <= 0.0:
-            x = 0.0
-        elif x >= nl:
-            x = float(nl)
-        if y <= 0.0:
-            y = 0.0
-        elif y >= nm:
-            y = float(nm)
-        i = int(x)
-        j = int(y)
-        if i == nl:
-            i -= 1
-        if j == nm:
-            j -= 1
-        fx = x - i
-        fy = y - j
-        k = i * self.n_mu + j
-        k2 = k + self.n_mu
-        ct, cq = self._ct, self._cq
-        a = (1.0 - fx) * (1.0 - fy)
-        b = (1.0 - fx) * fy
-        c = fx * (1.0 - fy)
-        d = fx * fy
-        return (a * ct[k] + b * ct[k + 1] + c * ct[k2] + d * ct[k2 + 1],
-                a * cq[k] + b * cq[k + 1] + c * cq[k2] + d * cq[k2 + 1])
+        ct, cq = self._alone([lambda_c], [mu])
+        return ct[0], cq[0]
+
+
+class RotorTables:
+    """The `CoefficientTable`s of several rotors (one grid), evaluated in one call:
+    `tables(lambda_cs, mus) -> (C_T list, C_Q list)`, rotor by rotor: the motor model looks up
+    four rotors twice per step, and one loop with the grid's constants in locals costs less than
+    half of four calls."""
+
+    def __init__(self, tables: list[CoefficientTable]):
+        t = tables[0]
+        for other in tables[1:]:
+            if (other.lc0, other.lc1, other.mu0, other.mu1, other.n_lc, other.n_mu) != \
+                    (t.lc0, t.lc1, t.mu0, t.mu1, t.n_lc, t.n_mu):
+                raise ValueError("RotorTables: the tables must share one grid")
+        self._grid = (t.lc0, t._inv_dlc, t.mu0, t._inv_dmu, t.n_lc - 1, t.n_mu - 1, t.n_mu)
+        self._lists = [(tab._ct, tab._cq) for tab in tables]   # shared by equal rotors
+
+    def __call__(self, lambda_cs, mus) -> tuple[list[float], list[float]]:
+        """Bilinear interpolation, arguments clamped to the grid's edges."""
+        lc0, inv_dlc, mu0, inv_dmu, nl, nm, n_mu = self._grid
+        out_t, out_q = [], []
+        for (ct, cq), lambda_c, mu in zip(self._lists, lambda_cs, mus):
+            x = (lambda_c - lc0) * inv_dlc
+            y = (mu - mu0) * inv_dmu
+            if x <= 0.0:
+                x = 0.0
+            elif x >= nl:
+                x = float(nl)
+            if y <= 0.0:
+                y = 0.0
+            elif y >= nm:
+                y = float(nm)
+            i = int(x)
+            j = int(y)
+            if i == nl:
+                i -= 1
+            if j == nm:
+                j -= 1
+            fx = x - i
+            fy = y - j
+            k = i * n_mu + j
+            k2 = k + n_mu
+            a = (1.0 - fx) * (1.0 - fy)
+            b = (1.0 - fx) * fy
+            c = fx * (1.0 - fy)
+            d = fx * fy
+            out_t.append(a * ct[k] + b * ct[k + 1] + c * ct[k2] + d * ct[k2 + 1])
+            out_q.append(a * cq[k] + b * cq[k + 1] + c * cq[k2] + d * cq[k2 + 1])
+        return out_t, out_q
