@@ -3,16 +3,18 @@
     python bench/bench_motor_prop.py [--steps N]
 
 Prints, for both `bemt_mode`s: the pure model's `step` (inputs changing every step, as in the
-co-simulation with wind); the FMU's `doStep` through fmpy with its inputs held at the start
+co-simulation with wind), fast mode both in Python and with the compiled kernel (kernel.c, the
+same doubles) side by side; the FMU's `doStep` through fmpy with its inputs held at the start
 values (the aerodynamics cache then saves one evaluation per step); and `doStep` with the inputs
-changing every step, set and the outputs read as a master does (17 reals in, 20 out). Also the
-initialisation time (the fast table is built there), with four identical and four different
-(damaged) propellers.
+changing every step, set and the outputs read as a master does (17 reals in, 20 out), fast mode
+with the FMU's bundled kernel and with COSIM_NATIVE=0. Also the initialisation time (the fast
+table is built there), with four identical and four different (damaged) propellers.
 """
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import tempfile
 import time
@@ -21,7 +23,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from fmus.motor_prop import bemt, model  # noqa: E402
+from fmus.motor_prop import bemt, kernel, model  # noqa: E402
 
 TABLE_PATH = ROOT / "fmus" / "motor_prop" / "data" / "blade_table2.csv"
 
@@ -33,9 +35,10 @@ def inputs_at(k: int):
             [0.02, -0.01, 0.1], [0.1 * math.sin(2 * t), -0.05, 0.02], [1.0, 1.0, 1.0, 1.0])
 
 
-def bench_model(mode: int, steps: int) -> float:
+def bench_model(mode: int, steps: int, lib=None) -> float:
     table = bemt.load_blade_table(str(TABLE_PATH))
-    m = model.MotorPropModel(model.MotorPropParams(bemt_mode=mode), table)
+    m = model.MotorPropModel(model.MotorPropParams(bemt_mode=mode), table, kernel_lib=lib)
+    assert m.native == (lib is not None)
     args = [inputs_at(k) for k in range(steps)]
     t0 = time.perf_counter()
     for a in args:
@@ -51,8 +54,9 @@ def bench_init(tip_loss) -> float:
     return time.perf_counter() - t0
 
 
-def bench_fmu(path: Path, mode: int, steps: int, with_io: bool) -> float:
+def bench_fmu(path: Path, mode: int, steps: int, with_io: bool, compiled: bool = True) -> float:
     from fmpy import extract, read_model_description
+    os.environ["COSIM_NATIVE"] = "1" if compiled else "0"     # read when the FMU initialises
     from fmpy.fmi2 import FMU2Slave
     md = read_model_description(str(path))
     refs = {v.name: v.valueReference for v in md.modelVariables}
@@ -90,16 +94,20 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=5000, help="doSteps for the fast mode")
     args = ap.parse_args()
     fast_n, exact_n = args.steps, max(200, args.steps // 20)
+    lib = kernel.load(build_if_missing=True)
     print("motor_prop: microseconds per 1 ms step (4 rotors, max_substep 1 ms, wind changing)")
-    print(f"  model.step         fast {bench_model(model.BEMT_FAST, fast_n):8.1f}   "
+    print(f"  model.step         fast {bench_model(model.BEMT_FAST, fast_n):8.1f} Python, "
+          f"{bench_model(model.BEMT_FAST, fast_n, lib):6.1f} compiled   "
           f"exact {bench_model(model.BEMT_EXACT, exact_n):8.1f}")
     from cosim.build import build_fmus
     with tempfile.TemporaryDirectory(prefix="bench_motor_prop_") as tmp:
         path = build_fmus(tmp, names=["motor_prop"])["motor_prop"]
         for io in (False, True):
             label = "FMU doStep + I/O  " if io else "FMU doStep, held  "
-            print(f"  {label} fast {bench_fmu(path, model.BEMT_FAST, fast_n, io):8.1f}   "
+            print(f"  {label} fast {bench_fmu(path, model.BEMT_FAST, fast_n, io, False):8.1f} "
+                  f"Python, {bench_fmu(path, model.BEMT_FAST, fast_n, io):6.1f} compiled   "
                   f"exact {bench_fmu(path, model.BEMT_EXACT, exact_n, io):8.1f}")
+        os.environ.pop("COSIM_NATIVE")
     print("initialisation (fast table built here), seconds:")
     print(f"  4 identical propellers  {bench_init([0.0] * 4):.3f}")
     print(f"  4 different propellers  {bench_init([0.0, 0.05, 0.1, 0.2]):.3f}")

@@ -21,6 +21,7 @@ from pathlib import Path
 import pythonfmu
 
 from cosim import model_description
+from fmus.common import native
 
 PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 FMUS_DIR = PACKAGE_ROOT / "fmus"
@@ -58,8 +59,10 @@ def project_source(name: str) -> FmuSource:
 
 
 def source_digest(source: FmuSource) -> str:
-    """Digest of everything that goes into an FMU: bundled files, script, build code, pythonfmu."""
+    """Digest of everything that goes into an FMU: bundled files, script, build code, pythonfmu,
+    and whether a C compiler is there to build its kernels."""
     h = hashlib.sha256(pythonfmu.__version__.encode())
+    h.update(b"cc" if native.compiler() else b"no cc")
     files = [(f"{root.name}/{p.relative_to(root)}", p) for root in source.bundle
              for p in sorted(root.rglob("*"))
              if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc"]
@@ -92,15 +95,31 @@ def build_one(source: FmuSource, out_dir: Path, force: bool = False) -> tuple[Pa
         built = Path(tmp) / f"{source.model_name}.fmu"
         if run.returncode != 0 or not built.exists():
             raise RuntimeError(f"building {source.name} failed:\n{run.stdout}\n{run.stderr}")
-        _annotate_archive(built, target, source.interface)
+        _annotate_archive(built, target, source.interface, _compiled_kernels(source, Path(tmp)))
 
     stamps[source.name] = digest
     stamps_path.write_text(json.dumps(stamps, indent=1, sort_keys=True))
     return target, True
 
 
-def _annotate_archive(built: Path, target: Path, interface) -> None:
-    """Copy the archive with its modelDescription.xml annotated from the variable table."""
+def _compiled_kernels(source: FmuSource, tmp: Path) -> dict[str, Path]:
+    """The C kernels of the bundled packages (`fmus/*/kernel.c`), compiled for this platform:
+    `{archive name: library}`, each library beside its source in the FMU's resources. None
+    without a C compiler (the FMU then runs its Python models; `fmus.common.native`)."""
+    if native.compiler() is None:
+        return {}
+    out = {}
+    for root in source.bundle:
+        for c_file in sorted(root.rglob("*.c")):
+            rel = c_file.parent.relative_to(root.parent)
+            name = native.library_name(c_file)
+            out[f"resources/{rel.as_posix()}/{name}"] = native.build(c_file, tmp / "native" / name)
+    return out
+
+
+def _annotate_archive(built: Path, target: Path, interface, extra: dict[str, Path]) -> None:
+    """Copy the archive with its modelDescription.xml annotated from the variable table, and
+    the `extra` files added (archive name -> file)."""
     partial = target.with_suffix(".fmu.part")
     with zipfile.ZipFile(built) as src, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
         for item in src.infolist():
@@ -108,6 +127,8 @@ def _annotate_archive(built: Path, target: Path, interface) -> None:
             if item.filename == "modelDescription.xml":
                 data = model_description.annotate(data, interface.VARIABLES, interface.DESCRIPTION)
             dst.writestr(item, data)
+        for name, path in extra.items():
+            dst.write(path, name)
     partial.replace(target)
 
 

@@ -77,6 +77,8 @@ FRESH_PROCESS = textwrap.dedent("""
         for k in range(20):
             fmu.doStep(currentCommunicationPoint=k * 1e-3, communicationStepSize=1e-3)
         after_steps = fmu.getReal(refs)
+        compiled = [fmu.getInteger([v.valueReference])[0] for v in md.modelVariables
+                    if v.name == "compiled_step"]
         slave = open(unzip + "/resources/slavemodule.txt").read().strip()
         fmus_file = sys.modules[slave].TableSlave.do_step.__code__.co_filename
         fmu.terminate()
@@ -85,16 +87,23 @@ FRESH_PROCESS = textwrap.dedent("""
         report[md.modelName] = dict(
             init_finite=all(math.isfinite(x) for x in after_init),
             steps_finite=all(math.isfinite(x) for x in after_steps),
-            n_outputs=len(refs), fmus_from_bundle=fmus_file.startswith(unzip))
+            n_outputs=len(refs), fmus_from_bundle=fmus_file.startswith(unzip),
+            compiled_step=compiled[0] if compiled else None)
     print(json.dumps(report))
 """)
 
 
-def test_fmus_load_one_after_another_in_a_fresh_process(fmu_paths):
+def test_fmus_load_one_after_another_in_a_fresh_process(fmu_paths, tmp_path):
+    """... and MotorProp and RigidBody step with the kernels compiled into them by the build
+    (issue 6), which an FMU never compiles: the kernel cache stays empty."""
+    import os
+    from fmus.common import native
     paths = [str(fmu_paths[n]) for n in FMU_NAMES]
     script = FRESH_PROCESS.format(checkout=str(CHECKOUT), paths=paths)
+    env = {k: v for k, v in os.environ.items() if k != "COSIM_NATIVE"}
+    env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                          cwd="/", timeout=300)
+                          cwd="/", timeout=300, env=env)
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout.strip().splitlines()[-1])
     assert sorted(report) == sorted(MODEL_NAMES.values())
@@ -103,6 +112,10 @@ def test_fmus_load_one_after_another_in_a_fresh_process(fmu_paths):
         assert r["init_finite"], f"{model}: outputs not valid right after initialisation"
         assert r["steps_finite"], model
         assert r["fmus_from_bundle"], f"{model}: imported fmus from outside its own resources"
+    assert native.compiler() is not None, "the build needs a C compiler for the kernels"
+    assert report["MotorProp"]["compiled_step"] == 1
+    assert report["RigidBody"]["compiled_step"] == 1
+    assert not (tmp_path / "cache").exists()
 
 
 def test_fmu_in_a_python_host_runs_its_bundled_code_and_leaves_the_host_alone(fmu_paths):

@@ -107,4 +107,9 @@ VARIABLES = (
             "", _P.tip_loss_fraction, min=0.0, max=0.5),
     *scalar("max_substep", "parameter", "Largest internal RK4 sub-step (> 0, <= 0.01)", "s",
             _P.max_substep, min=0.0, max=0.01),
+    # -- last, so that the value references above stay as they were --------------------------
+    *scalar("compiled_step", "output",
+            "1: each step runs the compiled kernel bundled for this platform (kernel.c, the "
+            "same doubles as the Python model), 0: the Python model (fast BEMT only; "
+            "COSIM_NATIVE=0 turns kernels off)", "", 0, min=0, max=1, kind="Integer"),
 )

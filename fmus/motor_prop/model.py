@@ -51,6 +51,11 @@ RK4 stages (`Q = C_Q rho pi R^5 Omega^2` is updated with `Omega` inside the stag
 this is exact, as `C_T` and `C_Q` do not depend on `Omega` there (ERRATA P4). The outputs at the
 end of a step are evaluated afresh at the end state (with the step's inputs), so every output is
 a function of the state and inputs at that instant.
+
+Compiled step (issue 6): in fast mode, `kernel_lib` (`fmus.motor_prop.kernel.load()`) makes
+`step` run `kernel.c`, this module's step written out in C operation for operation: the same
+doubles, about 5x faster. This Python code stays the reference: change the physics here first,
+then there (tests/test_native_kernels.py compares the two bit for bit).
 """
 from __future__ import annotations
 
@@ -60,7 +65,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from fmus.common import airframe
-from fmus.motor_prop import bemt
+from fmus.motor_prop import bemt, kernel
 
 ROTORS = 4
 
@@ -193,7 +198,7 @@ def attenuation_factors(wx: float, wy: float, positions, gamma_w: float) -> list
     `d_i` is the distance of rotor i behind the windward rotor along the wind direction (the
     rotor whose hub projects furthest upwind has `d = 0`, the full wind).
     """
-    w = math.hypot(wx, wy)
+    w = math.sqrt(wx * wx + wy * wy)       # not math.hypot, whose last bit the C kernel lacks
     if w < 1e-12:
         return [1.0] * len(positions)
     ux, uy = wx / w, wy / w
@@ -285,7 +290,9 @@ class MotorPropModel:
 
     def __init__(self, params: MotorPropParams, table: bemt.BladeTable,
                  duty=None, wind_ned=(0.0, 0.0, 0.0), rho=(0.0, 0.0, 0.0),
-                 omega=(0.0, 0.0, 0.0), effectiveness=(1.0,) * ROTORS):
+                 omega=(0.0, 0.0, 0.0), effectiveness=(1.0,) * ROTORS, kernel_lib=None):
+        """`kernel_lib`: the compiled step (`fmus.motor_prop.kernel.load()`), used in fast BEMT
+        mode instead of the Python step, which it reproduces bit for bit; None: Python."""
         p = params
         self.params = p
         self.positions = [tuple(map(float, row)) for row in airframe.rotor_positions(p.arm_length)]
@@ -306,7 +313,7 @@ class MotorPropModel:
                     tables[d] = bemt.CoefficientTable(
                         cache[d], p.lift_slope, p.drag_coefficient, LAMBDA_C_RANGE, MU_RANGE,
                         *TABLE_SHAPE)
-            self.tables = [tables[d] for d in p.tip_loss_fraction]
+            self.tables = bemt.RotorTables([tables[d] for d in p.tip_loss_fraction])
             self._stacked = None
         else:
             self.tables = None
@@ -325,6 +332,10 @@ class MotorPropModel:
         self._kp = governor_gains(p, 0.0, cq0)[0]
         self._a0 = self._kt / (p.motor_resistance * p.kv_si)
         self._a1 = 2.0 * self._kq0                   # drag_slope = (a0 + a1 Omega) / J
+        # the governor law's coefficients: u = rm_j_kt dy + rm_kq0_kt y^2 + rm_i0 + y/K_v + ...
+        self._rm_j_kt = p.motor_resistance * p.rotor_inertia / self._kt
+        self._rm_kq0_kt = p.motor_resistance * self._kq0 / self._kt
+        self._rm_i0 = p.motor_resistance * self._i0
         self._rates = self._make_rates()
         # state
         self.time = 0.0
@@ -347,6 +358,32 @@ class MotorPropModel:
         self._set_inputs(duty, wind_ned, rho, omega, effectiveness)
         self._aero(self.omega_r)
         self._publish()
+        self._kernel = None
+        if kernel_lib is not None and self.tables is not None:
+            self._kernel = kernel.MotorKernel(kernel_lib, self._kernel_constants(),
+                                              self.positions, self.tables)
+
+    @property
+    def native(self) -> bool:
+        """Whether `step` runs the compiled kernel."""
+        return self._kernel is not None
+
+    def _kernel_constants(self) -> dict:
+        """The constants `kernel.c` works with (`kernel.PARAMS`), as the Python step has them."""
+        p = self.params
+        lc0, inv_dlc, mu0, inv_dmu, nl, nm, n_mu = self.tables._grid
+        return {
+            "kt": self._kt, "inv_kv": self._inv_kv, "inv_rm": self._inv_rm, "inv_j": self._inv_j,
+            "i0": self._i0, "vb": self._vb, "ks_t": self._ks_t, "ks_q": self._ks_q,
+            "kq0": self._kq0, "kp": self._kp, "a0": self._a0, "a1": self._a1,
+            "wb": p.governor_bandwidth, "wmax": p.rotor_speed_max, "radius": p.rotor_radius,
+            "gamma_w": p.wind_attenuation, "max_substep": p.max_substep,
+            "rm": p.motor_resistance, "jr": p.rotor_inertia, "rm_j_kt": self._rm_j_kt,
+            "rm_kq0_kt": self._rm_kq0_kt, "rm_i0": self._rm_i0,
+            "speed_mode": 1.0 if p.esc_mode == ESC_SPEED else 0.0,
+            "lc_lo": LAMBDA_C_RANGE[0], "lc_hi": LAMBDA_C_RANGE[1], "mu_hi": MU_RANGE[1],
+            "t_lc0": lc0, "t_inv_dlc": inv_dlc, "t_mu0": mu0, "t_inv_dmu": inv_dmu,
+            "t_nl": nl, "t_nm": nm, "t_nmu": n_mu}
 
     # -- pieces ---------------------------------------------------------------------------
     def _set_inputs(self, duty, wind_ned, rho, omega, effectiveness):
@@ -386,12 +423,7 @@ class MotorPropModel:
             lcs.append(lo if lc < lo else (hi if lc > hi else lc))
             mus.append(mu_hi if mu > mu_hi else mu)
         if self.tables is not None:
-            t0, t1, t2, t3 = self.tables
-            a0, b0 = t0(lcs[0], mus[0])
-            a1, b1 = t1(lcs[1], mus[1])
-            a2, b2 = t2(lcs[2], mus[2])
-            a3, b3 = t3(lcs[3], mus[3])
-            ct, cq = [a0, a1, a2, a3], [b0, b1, b2, b3]
+            ct, cq = self.tables(lcs, mus)
         else:
             p = self.params
             lc_a, mu_a = np.array(lcs), np.array(mus)
@@ -402,31 +434,31 @@ class MotorPropModel:
             ct, cq = cta.tolist(), cqa.tolist()
         self.lambda_c, self.mu, self.ct, self.cq = lcs, mus, ct, cq
 
-    def _feedforward(self, y: float, ydot: float) -> float:
-        """`u_ff` of the governor: Eq. 9 solved for u along the reference speed `y`."""
-        return (self.params.motor_resistance * ((self.params.rotor_inertia * ydot
-                                                 + self._kq0 * y * y) / self._kt + self._i0)
-                + y * self._inv_kv)
-
-    def _voltage(self, i: int, w: float, integ: float, ref: float) -> float:
-        if self.params.esc_mode == ESC_VOLTAGE:
-            return self.command[i] * self._vb
-        wb = self.params.governor_bandwidth
-        ydot = wb * (self.command[i] * self.params.rotor_speed_max - ref)
-        u = self._feedforward(ref, ydot) + self._kp * (ref - w) + integ
-        return 0.0 if u < 0.0 else (self._vb if u > self._vb else u)
-
     def _publish(self):
+        """Outputs at the current state. The governor's voltage is its law at the state,
+        `u = clip(u_ff + K_p (Omega_ref - Omega) + I, 0, V_batt)` with
+        `u_ff = R_M ((J_r dOmega_ref/dt + k_Q Omega_ref^2)/K_T + i0) + Omega_ref/K_v`."""
         o = self.out
-        for i in range(ROTORS):
-            w = self.omega_r[i]
-            u = self._voltage(i, w, self.integ[i], self.ref[i])
-            cur = (u - w * self._inv_kv) * self._inv_rm
-            q = self.cq[i] * self._ks_q * w * w
-            qm = self._kt * (cur - self._i0)
+        p = self.params
+        speed_mode = p.esc_mode == ESC_SPEED
+        rm, jr, kq0, kt, i0, inv_kv = (p.motor_resistance, p.rotor_inertia, self._kq0,
+                                       self._kt, self._i0, self._inv_kv)
+        kp, vb, wb, wmax = self._kp, self._vb, p.governor_bandwidth, p.rotor_speed_max
+        inv_rm, ks_q, ks_t = self._inv_rm, self._ks_q, self._ks_t
+        for i, (w, x, y, r, ct, cq) in enumerate(zip(self.omega_r, self.integ, self.ref,
+                                                      self.command, self.ct, self.cq)):
+            if speed_mode:
+                ydot = wb * (r * wmax - y)
+                u = (rm * ((jr * ydot + kq0 * y * y) / kt + i0) + y * inv_kv) + kp * (y - w) + x
+                u = 0.0 if u < 0.0 else (vb if u > vb else u)
+            else:
+                u = r * vb
+            cur = (u - w * inv_kv) * inv_rm
+            q = cq * ks_q * w * w
+            qm = kt * (cur - i0)
             if w <= 0.0 and qm < q:
                 qm = q                      # held at rest (friction), nothing turns
-            o.thrust[i] = self.ct[i] * self._ks_t * w * w
+            o.thrust[i] = ct * ks_t * w * w
             o.drag_torque[i] = q
             o.motor_torque[i] = qm
             o.rotor_speed[i] = w
@@ -443,35 +475,32 @@ class MotorPropModel:
         kt, inv_kv, inv_rm, inv_j, i0, vb = (self._kt, self._inv_kv, self._inv_rm, self._inv_j,
                                              self._i0, self._vb)
         kp, wb = self._kp, p.governor_bandwidth
-        rm_j_kt = p.motor_resistance * p.rotor_inertia / kt
-        rm_kq0_kt = p.motor_resistance * self._kq0 / kt
-        rm_i0 = p.motor_resistance * i0
-
-        def rotor(u, w, kq):
-            """dOmega/dt at motor voltage u; at rest a net negative torque holds the rotor."""
-            net = kt * ((u - w * inv_kv) * inv_rm - i0) - kq * w * w
-            if w <= 0.0 and net < 0.0:
-                net = 0.0
-            return net * inv_j
+        rm_j_kt, rm_kq0_kt, rm_i0 = self._rm_j_kt, self._rm_kq0_kt, self._rm_i0
 
         if p.esc_mode == ESC_VOLTAGE:
             def rates(w, x, y, kq, u, _ki):
-                return rotor(u, w, kq), 0.0, 0.0
+                net = kt * ((u - w * inv_kv) * inv_rm - i0) - kq * w * w
+                if w <= 0.0 and net < 0.0:
+                    net = 0.0         # at rest a net negative torque holds the rotor
+                return net * inv_j, 0.0, 0.0
             return rates
 
         def rates(w, x, y, kq, wc, ki):
             dy = wb * (wc - y)
             e = y - w
-            u_raw = rm_j_kt * dy + rm_kq0_kt * y * y + rm_i0 + y * inv_kv + kp * e + x
-            if u_raw > vb:
-                dw = rotor(vb, w, kq)
-            elif u_raw < 0.0:
-                dw = rotor(0.0, w, kq)
-            else:
-                return rotor(u_raw, w, kq), ki * e, dy
-            # saturated: integrator frozen, the reference moves with the rotor (it cannot go
-            # faster anyway)
-            return dw, 0.0, dw
+            u = rm_j_kt * dy + rm_kq0_kt * y * y + rm_i0 + y * inv_kv + kp * e + x
+            saturated = u > vb or u < 0.0
+            if saturated:
+                u = vb if u > vb else 0.0
+            # the rotor (as above, written out: a call per stage costs as much as this line)
+            net = kt * ((u - w * inv_kv) * inv_rm - i0) - kq * w * w
+            if w <= 0.0 and net < 0.0:
+                net = 0.0
+            dw = net * inv_j
+            if saturated:
+                # integrator frozen, the reference moves with the rotor (it cannot go faster)
+                return dw, 0.0, dw
+            return dw, ki * e, dy
         return rates
 
     def _substep(self, dt: float, omega_r: list, integ: list, ref: list):
@@ -510,6 +539,8 @@ class MotorPropModel:
         """
         if not h > 0.0:
             raise ValueError(f"step h = {h!r} s; allowed: > 0")
+        if self._kernel is not None:
+            return self._step_native(h, duty, wind_ned, rho, omega, effectiveness)
         n = max(1, math.ceil(h / self.params.max_substep - 1e-9))
         dt = h / n
         saved = (self.command, self.hub_velocity, self.lambda_c, self.mu, self.ct, self.cq,
@@ -529,3 +560,19 @@ class MotorPropModel:
         self.time += h
         self._publish()
         return self.out
+
+    def _step_native(self, h, duty, wind_ned, rho, omega, effectiveness) -> RotorOutputs:
+        """`step` through the kernel; leaves the same attributes as the Python step."""
+        state, out = self._kernel.step(h, self.omega_r + self.integ + self.ref, duty, wind_ned,
+                                       rho, omega, effectiveness)
+        self.omega_r, self.integ, self.ref = state[0:4], state[4:8], state[8:12]
+        o = self.out
+        (o.thrust, o.drag_torque, o.motor_torque, o.rotor_speed, o.current, o.voltage,
+         self.lambda_c, self.mu, self.ct, self.cq, self.command) = (
+            out[0:4], out[4:8], out[8:12], out[12:16], out[16:20], out[20:24], out[24:28],
+            out[28:32], out[32:36], out[36:40], out[40:44])
+        hub = out[44:56]
+        self.hub_velocity = [tuple(hub[0:3]), tuple(hub[3:6]), tuple(hub[6:9]), tuple(hub[9:12])]
+        self._aero_key = self._raw_inputs = None    # the Python step's caches no longer apply
+        self.time += h
+        return o

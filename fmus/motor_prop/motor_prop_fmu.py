@@ -12,7 +12,7 @@ if _FROM_FMU:
     sys.path.insert(0, _HERE)
 try:
     from fmus.common.fmu_harness import TableSlave
-    from fmus.motor_prop import bemt, interface, model
+    from fmus.motor_prop import bemt, interface, kernel, model
 finally:
     if _FROM_FMU:
         sys.path.remove(_HERE)
@@ -21,6 +21,7 @@ finally:
         sys.modules.update(_HOST)
 
 BLADE_TABLE = "fmus/motor_prop/data/blade_table2.csv"   # inside the FMU's resources
+KERNEL_SOURCE = "fmus/motor_prop/kernel.c"                # its compiled library lies beside it
 
 
 class MotorProp(TableSlave):
@@ -32,12 +33,19 @@ class MotorProp(TableSlave):
         # inputs read and outputs written as slices of `values` (cheaper than per-step dicts)
         self._in = tuple(self.block(name) for name in _INPUTS)
         self._out = self.block(*_OUTPUTS)
+        self._compiled = self.index["compiled_step"][0]
 
     def setup_model(self):
         params = self.record(model.MotorPropParams)
         table = bemt.load_blade_table(os.path.join(self.resources, BLADE_TABLE))
         v = self.values
-        self.model = model.MotorPropModel(params, table, *(v[s] for s in self._in))
+        # the compiled step if there is one for this platform (bundled by `cosim build`; an
+        # FMU never compiles, this package used in-process may, into the user cache)
+        source = os.path.join(self.resources, KERNEL_SOURCE) if self.resources else kernel.SOURCE
+        lib = kernel.load(build_if_missing=not _FROM_FMU, source=source)
+        self.model = model.MotorPropModel(params, table, *(v[s] for s in self._in),
+                                          kernel_lib=lib)
+        v[self._compiled] = int(self.model.native)
         self.publish()
 
     def advance(self, t, h):

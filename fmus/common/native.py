@@ -1,0 +1,104 @@
+"""Optional compiled kernels: a C file beside a pure-Python model, built into a shared library.
+
+A kernel does exactly what its Python model does, operation for operation, in C (each kernel's
+test compares the two bit for bit); the Python model stays the reference and the fallback. The
+library's file name carries a digest of the C source and the compile flags, so a library built
+from another version of the source is never loaded.
+
+Where a library is looked for, in order: beside the C source (`cosim build` puts one there inside
+each FMU), then the user cache (`$XDG_CACHE_HOME/quadrotor-cosim/kernels`, default
+`~/.cache/...`), where `load(..., build=True)` compiles one with the C compiler (`$CC`, else
+`cc`) if there is none yet. An FMU never compiles: without a library for its platform it runs
+the Python model. `COSIM_NATIVE=0` in the environment turns kernels off everywhere.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import warnings
+from pathlib import Path
+
+# No contraction into fused multiply-adds, which round differently from Python's float ops.
+CFLAGS = ("-O2", "-shared", "-fPIC", "-ffp-contract=off", "-fno-fast-math")
+_loaded: dict[Path, ctypes.CDLL] = {}
+
+
+def enabled() -> bool:
+    return os.environ.get("COSIM_NATIVE", "1") != "0"
+
+
+def library_name(source: Path) -> str:
+    """`<stem>-<digest>.<platform>.so`: the digest covers the source and CFLAGS."""
+    h = hashlib.sha256(Path(source).read_bytes())
+    h.update(" ".join(CFLAGS).encode())
+    platform = sysconfig.get_platform().replace("-", "_")
+    suffix = ".dll" if sys.platform == "win32" else ".so"
+    return f"{Path(source).stem}-{h.hexdigest()[:16]}.{platform}{suffix}"
+
+
+def cache_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "quadrotor-cosim" / "kernels"
+
+
+def compiler() -> str | None:
+    """The C compiler to use, or None if there is none."""
+    for cc in (os.environ.get("CC"), "cc", "gcc"):
+        if cc and shutil.which(cc.split()[0]):
+            return cc
+    return None
+
+
+def build(source: Path, target: Path) -> Path:
+    """Compile `source` into the shared library `target` (written atomically).
+
+    Raises RuntimeError naming the source and the compiler's message if it fails.
+    """
+    cc = compiler()
+    if cc is None:
+        raise RuntimeError(f"no C compiler found to build {source} (set CC, or COSIM_NATIVE=0)")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=target.stem, suffix=".tmp", dir=target.parent)
+    os.close(fd)
+    cmd = [*cc.split(), *CFLAGS, "-o", tmp, str(source), "-lm"]
+    run = subprocess.run(cmd, capture_output=True, text=True)
+    if run.returncode != 0:
+        os.unlink(tmp)
+        raise RuntimeError(f"compiling {source} failed ({' '.join(cmd)}):\n{run.stderr}")
+    os.replace(tmp, target)
+    return target
+
+
+def load(source: Path, build_if_missing: bool = False) -> ctypes.CDLL | None:
+    """The kernel library of `source`, or None (kernels off, none built, or it fails to load
+    or to build: the caller then runs its Python model)."""
+    if not enabled():
+        return None
+    name = library_name(source)
+    for folder in (Path(source).parent, cache_dir()):
+        path = folder / name
+        if path in _loaded:
+            return _loaded[path]
+        if path.exists():
+            try:
+                lib = ctypes.CDLL(str(path))
+            except OSError:
+                continue
+            _loaded[path] = lib
+            return lib
+    if build_if_missing and compiler() is not None:
+        try:
+            path = build(Path(source), cache_dir() / name)
+            lib = ctypes.CDLL(str(path))
+        except (RuntimeError, OSError) as exc:
+            warnings.warn(f"{exc}; running the Python model instead", RuntimeWarning)
+            return None
+        _loaded[path] = lib
+        return lib
+    return None
