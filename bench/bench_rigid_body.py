@@ -2,8 +2,7 @@
 
     PYTHONPATH=. python bench/bench_rigid_body.py [--steps N] [--no-fmu]
 
-Layers: the pure model (`RigidBodyModel.step`, in Python and with the compiled kernel, the same
-doubles, side by side), the slave class in this process (harness input
+Layers: the pure model (`RigidBodyModel.step`), the slave class in this process (harness input
 checks + model + publish), and the built FMU through fmpy (one doStep; and doStep with the 15
 inputs set and the 24 outputs read, as a master does).
 """
@@ -33,15 +32,12 @@ def per_call_us(fn, n: int) -> float:
 
 
 def bench_model(n: int) -> None:
-    from fmus.rigid_body import kernel
-    lib = kernel.load(build_if_missing=True)
     for label, params in [
             ("model, diagonal J (no eccentric mass)", RigidBodyParams()),
             ("model, full J (eccentric mass)", RigidBodyParams(eccentric_mass=0.5)),
             ("model, 4 sub-steps (max_substep 2.5e-4)", RigidBodyParams(max_substep=2.5e-4))]:
-        py, c = RigidBodyModel(params), RigidBodyModel(params, kernel_lib=lib)
-        print(f"{label:48s} {per_call_us(lambda: py.step(H, **INPUTS), n):7.2f} us Python, "
-              f"{per_call_us(lambda: c.step(H, **INPUTS), n):6.2f} compiled")
+        m = RigidBodyModel(params)
+        print(f"{label:48s} {per_call_us(lambda: m.step(H, **INPUTS), n):7.2f} us / step")
 
 
 def bench_slave(n: int) -> None:

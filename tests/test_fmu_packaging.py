@@ -94,8 +94,8 @@ FRESH_PROCESS = textwrap.dedent("""
 
 
 def test_fmus_load_one_after_another_in_a_fresh_process(fmu_paths, tmp_path):
-    """... and MotorProp and RigidBody step with the kernels compiled into them by the build
-    (issue 6), which an FMU never compiles: the kernel cache stays empty."""
+    """... and MotorProp steps with the kernel compiled into it by the build (issue 6), which an
+    FMU never compiles: the kernel cache stays empty."""
     import os
     from fmus.common import native
     paths = [str(fmu_paths[n]) for n in FMU_NAMES]
@@ -114,7 +114,6 @@ def test_fmus_load_one_after_another_in_a_fresh_process(fmu_paths, tmp_path):
         assert r["fmus_from_bundle"], f"{model}: imported fmus from outside its own resources"
     assert native.compiler() is not None, "the build needs a C compiler for the kernels"
     assert report["MotorProp"]["compiled_step"] == 1
-    assert report["RigidBody"]["compiled_step"] == 1
     assert not (tmp_path / "cache").exists()
 
 

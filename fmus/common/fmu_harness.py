@@ -78,6 +78,7 @@ class TableSlave(Fmi2Slave):
         self._real_settable = frozenset(i for i, v in enumerate(table)
                                         if v.kind == "Real" and v.causality != "output")
         self._accessors: dict[tuple, tuple] = {}
+        self._last_get = self._last_set = (None, None)    # (value references, accessor)
         self.setup_error: str | None = None
         self.ready = False   # set once setup_model has succeeded
         for i, v in enumerate(table):
@@ -160,18 +161,26 @@ class TableSlave(Fmi2Slave):
     # the same few lists every step): a slice where the references are one ascending run.
     # References outside the table's Real variables (or an output given to set_real) take
     # pythonfmu's path, so errors stay what they were (KeyError, TypeError).
+    # The list of the previous call is remembered first: a master sends each FMU the same list
+    # every step, and comparing two short lists costs less than hashing a tuple of one.
     def get_real(self, vrs):
-        acc = self._accessors.get(tuple(vrs)) or self._accessor(vrs)
-        if acc[0] is None:
+        last, getter = self._last_get
+        if vrs != last:
+            getter = (self._accessors.get(tuple(vrs)) or self._accessor(vrs))[0]
+            self._last_get = (list(vrs), getter)
+        if getter is None:
             return super().get_real(vrs)
-        return acc[0](self.values)              # a list: pythonfmu's C side requires one
+        return getter(self.values)              # a list: pythonfmu's C side requires one
 
     def set_real(self, vrs, values):
-        acc = self._accessors.get(tuple(vrs)) or self._accessor(vrs)
-        if acc[1] is None or len(values) != len(vrs):
+        last, setter = self._last_set
+        if vrs != last:
+            setter = (self._accessors.get(tuple(vrs)) or self._accessor(vrs))[1]
+            self._last_set = (list(vrs), setter)
+        if setter is None or len(values) != len(vrs):
             super().set_real(vrs, values)
         else:
-            acc[1](self.values, values)
+            setter(self.values, values)
 
     def _accessor(self, vrs) -> tuple:
         """(getter or None, setter or None) for this list of value references."""

@@ -26,7 +26,7 @@ from pathlib import Path
 
 # No contraction into fused multiply-adds, which round differently from Python's float ops.
 CFLAGS = ("-O2", "-shared", "-fPIC", "-ffp-contract=off", "-fno-fast-math")
-_loaded: dict[Path, ctypes.CDLL] = {}
+_loaded: dict[str, ctypes.CDLL] = {}   # by library name: one copy of the same code per process
 
 
 def enabled() -> bool:
@@ -75,30 +75,41 @@ def build(source: Path, target: Path) -> Path:
     return target
 
 
-def load(source: Path, build_if_missing: bool = False) -> ctypes.CDLL | None:
+def load(source: Path, build_if_missing: bool = False,
+         signatures: dict | None = None) -> ctypes.CDLL | None:
     """The kernel library of `source`, or None (kernels off, none built, or it fails to load
-    or to build: the caller then runs its Python model)."""
+    or to build: the caller then runs its Python model). `signatures`: `{function name:
+    (argtypes, restype)}`, set on the library's functions when it is first loaded."""
     if not enabled():
         return None
+    lib = _find_or_build(Path(source), build_if_missing)
+    if lib is not None:
+        for fname, (argtypes, restype) in (signatures or {}).items():
+            f = getattr(lib, fname)
+            f.argtypes, f.restype = argtypes, restype
+    return lib
+
+
+def _find_or_build(source: Path, build_if_missing: bool) -> ctypes.CDLL | None:
     name = library_name(source)
+    if name in _loaded:              # e.g. the same FMU instantiated again from a new folder
+        return _loaded[name]
     for folder in (Path(source).parent, cache_dir()):
         path = folder / name
-        if path in _loaded:
-            return _loaded[path]
         if path.exists():
             try:
                 lib = ctypes.CDLL(str(path))
             except OSError:
                 continue
-            _loaded[path] = lib
+            _loaded[name] = lib
             return lib
     if build_if_missing and compiler() is not None:
         try:
-            path = build(Path(source), cache_dir() / name)
+            path = build(source, cache_dir() / name)
             lib = ctypes.CDLL(str(path))
         except (RuntimeError, OSError) as exc:
             warnings.warn(f"{exc}; running the Python model instead", RuntimeWarning)
             return None
-        _loaded[path] = lib
+        _loaded[name] = lib
         return lib
     return None

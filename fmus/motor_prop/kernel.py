@@ -30,13 +30,8 @@ _D = ctypes.POINTER(ctypes.c_double)
 
 def load(build_if_missing: bool = False, source: Path | str = SOURCE) -> ctypes.CDLL | None:
     """The library of `source` (an FMU passes the copy in its own resources folder)."""
-    lib = native.load(Path(source), build_if_missing)
-    if lib is not None and not getattr(lib, "_motor_step_typed", False):
-        f = lib.motor_step
-        f.argtypes = [_D, ctypes.POINTER(_D), ctypes.c_double, _D, _D, _D]
-        f.restype = None
-        lib._motor_step_typed = True
-    return lib
+    return native.load(Path(source), build_if_missing, {
+        "motor_step": ([_D, ctypes.POINTER(_D), ctypes.c_double, _D, _D, _D], None)})
 
 
 class MotorKernel:
