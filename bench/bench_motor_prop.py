@@ -56,6 +56,7 @@ def bench_init(tip_loss) -> float:
 
 def bench_fmu(path: Path, mode: int, steps: int, with_io: bool, compiled: bool = True) -> float:
     from fmpy import extract, read_model_description
+    saved = os.environ.get("COSIM_NATIVE")
     os.environ["COSIM_NATIVE"] = "1" if compiled else "0"     # read when the FMU initialises
     from fmpy.fmi2 import FMU2Slave
     md = read_model_description(str(path))
@@ -68,6 +69,11 @@ def bench_fmu(path: Path, mode: int, steps: int, with_io: bool, compiled: bool =
     fmu.enterInitializationMode()
     fmu.setInteger([refs["bemt_mode"]], [mode])
     fmu.exitInitializationMode()
+    if saved is None:
+        del os.environ["COSIM_NATIVE"]
+    else:
+        os.environ["COSIM_NATIVE"] = saved
+    assert fmu.getInteger([refs["compiled_step"]])[0] == int(compiled and mode == model.BEMT_FAST)
     in_refs = [refs[f"{b}[{i}]"] for b, n in (("duty", 4), ("wind_ned", 3), ("rho", 3),
                                                ("omega", 3), ("effectiveness", 4))
                for i in range(1, n + 1)]
@@ -107,7 +113,6 @@ def main() -> None:
             print(f"  {label} fast {bench_fmu(path, model.BEMT_FAST, fast_n, io, False):8.1f} "
                   f"Python, {bench_fmu(path, model.BEMT_FAST, fast_n, io):6.1f} compiled   "
                   f"exact {bench_fmu(path, model.BEMT_EXACT, exact_n, io):8.1f}")
-        os.environ.pop("COSIM_NATIVE")
     print("initialisation (fast table built here), seconds:")
     print(f"  4 identical propellers  {bench_init([0.0] * 4):.3f}")
     print(f"  4 different propellers  {bench_init([0.0, 0.05, 0.1, 0.2]):.3f}")

@@ -1,6 +1,6 @@
 """Issue 6 benchmarks: speed and memory of the full co-simulation, printed as one table.
 
-    python bench/run_all.py            # about 2.5 minutes on the 2-core reference machine
+    python bench/run_all.py            # about 4 minutes on the 2-core reference machine
     python bench/run_all.py --quick    # shorter runs (about 25 s), for a first look
 
 Nothing here is asserted; the targets are printed next to the numbers. Wall times vary by some
@@ -182,7 +182,7 @@ def bench_fmus(fmu_dir: Path, quick: bool) -> list[tuple[str, str, float]]:
     import bench_motor_prop
     import bench_rigid_body
     from cosim.build import build_fmus
-    from fmus.motor_prop import model as mp_model
+    from fmus.motor_prop import kernel as mp_kernel, model as mp_model
     paths = build_fmus(fmu_dir)
     rows = []
     seconds = 5.0 if quick else 30.0
@@ -197,14 +197,22 @@ def bench_fmus(fmu_dir: Path, quick: bool) -> list[tuple[str, str, float]]:
         rows.append(("RigidBody", label.replace("FMU via fmpy: ", ""), us))
     n_fast = 1000 if quick else 5000
     n_exact = max(100, n_fast // 20)
-    for mode, name, n in ((mp_model.BEMT_FAST, "fast", n_fast),
-                          (mp_model.BEMT_EXACT, "exact", n_exact)):
-        rows.append(("MotorProp", f"BEMT {name}: model.step (no FMI)",
-                     bench_motor_prop.bench_model(mode, n)))
-        rows.append(("MotorProp", f"BEMT {name}: doStep, inputs held",
-                     bench_motor_prop.bench_fmu(paths["motor_prop"], mode, n, False)))
-        rows.append(("MotorProp", f"BEMT {name}: set 17 + doStep + get 20",
-                     bench_motor_prop.bench_fmu(paths["motor_prop"], mode, n, True)))
+    lib = mp_kernel.load(build_if_missing=True)
+    fast, exact, fmu = mp_model.BEMT_FAST, mp_model.BEMT_EXACT, paths["motor_prop"]
+    for compiled in (False, True):        # the fast step in Python and compiled, side by side
+        how = "compiled kernel" if compiled else "Python"
+        rows.append(("MotorProp", f"BEMT fast, {how}: model.step (no FMI)",
+                     bench_motor_prop.bench_model(fast, n_fast, lib if compiled else None)))
+        rows.append(("MotorProp", f"BEMT fast, {how}: doStep, inputs held",
+                     bench_motor_prop.bench_fmu(fmu, fast, n_fast, False, compiled)))
+        rows.append(("MotorProp", f"BEMT fast, {how}: set 17 + doStep + get 20",
+                     bench_motor_prop.bench_fmu(fmu, fast, n_fast, True, compiled)))
+    rows.append(("MotorProp", "BEMT exact: model.step (no FMI)",
+                 bench_motor_prop.bench_model(exact, n_exact)))
+    rows.append(("MotorProp", "BEMT exact: doStep, inputs held",
+                 bench_motor_prop.bench_fmu(fmu, exact, n_exact, False)))
+    rows.append(("MotorProp", "BEMT exact: set 17 + doStep + get 20",
+                 bench_motor_prop.bench_fmu(fmu, exact, n_exact, True)))
     n_ctrl = 1000 if quick else 5000
     for label, us in captured(bench_ftadrc_controller.bench_model, n_ctrl):
         rows.append(("FtadrcController", label.replace("model sample(), ", "sample (model), "),
@@ -353,7 +361,7 @@ def report(rtf, attribution, fmu_rows, memory, rtf_10ms=None) -> str:
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter runs (10 s, 6 s / 60 s memory)")
-    ap.add_argument("--reps", type=int, default=None, help="runs per path (default 3, quick 2)")
+    ap.add_argument("--reps", type=int, default=None, help="runs per path (default 5, quick 2)")
     ap.add_argument("--fmu-dir", default=str(ROOT / "build" / "fmus"),
                     help="where the FMUs are built (or reused)")
     ap.add_argument("--no-memory", action="store_true")
@@ -368,7 +376,7 @@ def main(argv=None) -> None:
     from cosim.build import build_fmus
     build_fmus(fmu_dir)
     stop = 10.0 if args.quick else 30.0
-    reps = args.reps or (2 if args.quick else 3)
+    reps = args.reps or (2 if args.quick else 5)
     started = time.perf_counter()
     print(f"[1/4] real-time factor, {reps} x {stop:g} s per path ...", file=sys.stderr)
     rtf = bench_rtf(fmu_dir, stop, reps)
