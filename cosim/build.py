@@ -103,9 +103,10 @@ def build_one(source: FmuSource, out_dir: Path, force: bool = False) -> tuple[Pa
 
 
 def _compiled_kernels(source: FmuSource, tmp: Path) -> dict[str, Path]:
-    """The C kernels of the bundled packages (`fmus/*/kernel.c`), compiled for this platform:
-    `{archive name: library}`, each library beside its source in the FMU's resources. None
-    without a C compiler (the FMU then runs its Python models; `fmus.common.native`)."""
+    """Every C file of the bundled packages (the compiled steps, `fmus/*/kernel.c`), compiled
+    for this platform: `{archive name: library}`, each library beside its source in the FMU's
+    resources. Empty without a C compiler (the FMU then runs its Python models;
+    `fmus.common.native`)."""
     if native.compiler() is None:
         return {}
     out = {}
@@ -136,6 +137,9 @@ def build_fmus(out_dir: Path | str = DEFAULT_OUT, names=None, force: bool = Fals
                log=None) -> dict[str, Path]:
     """Build (or reuse) the project's FMUs; returns `{folder name: .fmu path}`."""
     out_dir = Path(out_dir)
+    if log and native.compiler() is None:
+        log("no C compiler found ($CC, cc, gcc): the FMUs will run the Python models "
+            "(the same results, slower)")
     paths = {}
     for name in names or FMU_NAMES:
         path, rebuilt = build_one(project_source(name), out_dir, force)

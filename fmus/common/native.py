@@ -7,7 +7,7 @@ from another version of the source is never loaded.
 
 Where a library is looked for, in order: beside the C source (`cosim build` puts one there inside
 each FMU), then the user cache (`$XDG_CACHE_HOME/quadrotor-cosim/kernels`, default
-`~/.cache/...`), where `load(..., build=True)` compiles one with the C compiler (`$CC`, else
+`~/.cache/...`), where `load(..., build_if_missing=True)` compiles one with the C compiler (`$CC`, else
 `cc`) if there is none yet. An FMU never compiles: without a library for its platform it runs
 the Python model. `COSIM_NATIVE=0` in the environment turns kernels off everywhere.
 """

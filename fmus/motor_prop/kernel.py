@@ -1,9 +1,9 @@
 """ctypes binding of `kernel.c`: `MotorPropModel.step` in fast-BEMT mode, compiled.
 
-`MotorKernel(model, lib)` packs the model's constants and coefficient tables into C arrays once;
-`step(h, duty, wind_ned, rho, omega, effectiveness)` advances the model's state and returns the
-output block (layout `OUT`). `load(build_if_missing)` finds or builds the library
-(`fmus.common.native`).
+`MotorKernel(lib, constants, positions, tables)` packs a model's constants and coefficient
+tables into C arrays once; `step(h, state, duty, wind_ned, rho, omega, effectiveness)` advances
+the state and returns it with the output block (layout `OUT`). `load(build_if_missing, source)`
+finds or builds the library (`fmus.common.native`).
 """
 from __future__ import annotations
 
@@ -13,7 +13,6 @@ from pathlib import Path
 from fmus.common import native
 
 SOURCE = Path(__file__).with_name("kernel.c")
-ROTORS = 4
 # order of p[] in kernel.c
 PARAMS = ("kt", "inv_kv", "inv_rm", "inv_j", "i0", "vb", "ks_t", "ks_q", "kq0", "kp", "a0", "a1",
           "wb", "wmax", "radius", "gamma_w", "max_substep", "rm", "jr", "rm_j_kt", "rm_kq0_kt",
@@ -61,7 +60,8 @@ class MotorKernel:
         self._h = ctypes.c_double()
         self._call = lib.motor_step
 
-    def step(self, h: float, state: list, duty, wind_ned, rho, omega, effectiveness) -> list:
+    def step(self, h: float, state: list, duty, wind_ned, rho, omega, effectiveness
+             ) -> tuple[list, list]:
         """Advance `state` (`[*omega_r, *integ, *ref]`, 12 floats) by `h`; returns
         `(new state, out)` as lists."""
         a = self._in

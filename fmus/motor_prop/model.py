@@ -562,7 +562,8 @@ class MotorPropModel:
         return self.out
 
     def _step_native(self, h, duty, wind_ned, rho, omega, effectiveness) -> RotorOutputs:
-        """`step` through the kernel; leaves the same attributes as the Python step."""
+        """`step` through the kernel; leaves the same attributes as the Python step (the slices
+        are `kernel.OUT`)."""
         state, out = self._kernel.step(h, self.omega_r + self.integ + self.ref, duty, wind_ned,
                                        rho, omega, effectiveness)
         self.omega_r, self.integ, self.ref = state[0:4], state[4:8], state[8:12]
