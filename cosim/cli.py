@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -135,5 +136,23 @@ def main(argv=None) -> int:
         return 2
 
 
+def console() -> None:
+    """The `cosim` command: `main`, then a hard exit with its status.
+
+    Not a normal interpreter exit: pythonfmu 0.7.0's native layer can corrupt the heap at
+    interpreter shutdown (PythonFMU issue #228, "free(): corrupted ... chunks" after a finished
+    fmpy simulation; seen once here too, a completed `cosim run` then exited with status 134).
+    By the time `main` returns every result is written and every file closed, so nothing is
+    lost by skipping that teardown, and the status says what happened.
+    """
+    try:
+        code = main()
+    except SystemExit as exc:                   # argparse: --help, usage errors
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()
