@@ -55,9 +55,19 @@ def bench_init(tip_loss) -> float:
 
 
 def bench_fmu(path: Path, mode: int, steps: int, with_io: bool, compiled: bool = True) -> float:
-    from fmpy import extract, read_model_description
     saved = os.environ.get("COSIM_NATIVE")
     os.environ["COSIM_NATIVE"] = "1" if compiled else "0"     # read when the FMU initialises
+    try:
+        return _bench_fmu(path, mode, steps, with_io, compiled)
+    finally:
+        if saved is None:
+            del os.environ["COSIM_NATIVE"]
+        else:
+            os.environ["COSIM_NATIVE"] = saved
+
+
+def _bench_fmu(path: Path, mode: int, steps: int, with_io: bool, compiled: bool) -> float:
+    from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
     md = read_model_description(str(path))
     refs = {v.name: v.valueReference for v in md.modelVariables}
@@ -69,10 +79,6 @@ def bench_fmu(path: Path, mode: int, steps: int, with_io: bool, compiled: bool =
     fmu.enterInitializationMode()
     fmu.setInteger([refs["bemt_mode"]], [mode])
     fmu.exitInitializationMode()
-    if saved is None:
-        del os.environ["COSIM_NATIVE"]
-    else:
-        os.environ["COSIM_NATIVE"] = saved
     assert fmu.getInteger([refs["compiled_step"]])[0] == int(compiled and mode == model.BEMT_FAST)
     in_refs = [refs[f"{b}[{i}]"] for b, n in (("duty", 4), ("wind_ned", 3), ("rho", 3),
                                                ("omega", 3), ("effectiveness", 4))
@@ -101,6 +107,9 @@ def main() -> None:
     args = ap.parse_args()
     fast_n, exact_n = args.steps, max(200, args.steps // 20)
     lib = kernel.load(build_if_missing=True)
+    if lib is None:
+        raise SystemExit("no compiled kernel (no C compiler, or COSIM_NATIVE=0): nothing to "
+                         "compare the Python step with")
     print("motor_prop: microseconds per 1 ms step (4 rotors, max_substep 1 ms, wind changing)")
     print(f"  model.step         fast {bench_model(model.BEMT_FAST, fast_n):8.1f} Python, "
           f"{bench_model(model.BEMT_FAST, fast_n, lib):6.1f} compiled   "

@@ -199,7 +199,8 @@ def bench_fmus(fmu_dir: Path, quick: bool) -> list[tuple[str, str, float]]:
     n_exact = max(100, n_fast // 20)
     lib = mp_kernel.load(build_if_missing=True)
     fast, exact, fmu = mp_model.BEMT_FAST, mp_model.BEMT_EXACT, paths["motor_prop"]
-    for compiled in (False, True):        # the fast step in Python and compiled, side by side
+    # the fast step in Python and compiled, side by side (Python only without a compiler)
+    for compiled in (False, True) if lib is not None else (False,):
         how = "compiled kernel" if compiled else "Python"
         rows.append(("MotorProp", f"BEMT fast, {how}: model.step (no FMI)",
                      bench_motor_prop.bench_model(fast, n_fast, lib if compiled else None)))

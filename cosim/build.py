@@ -62,7 +62,8 @@ def source_digest(source: FmuSource) -> str:
     """Digest of everything that goes into an FMU: bundled files, script, build code, pythonfmu,
     and whether a C compiler is there to build its kernels."""
     h = hashlib.sha256(pythonfmu.__version__.encode())
-    h.update(b"cc" if native.compiler() else b"no cc")
+    if _kernel_sources(source):
+        h.update(f"cc: {native.compiler()}".encode())
     files = [(f"{root.name}/{p.relative_to(root)}", p) for root in source.bundle
              for p in sorted(root.rglob("*"))
              if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc"]
@@ -102,26 +103,31 @@ def build_one(source: FmuSource, out_dir: Path, force: bool = False) -> tuple[Pa
     return target, True
 
 
+def _kernel_sources(source: FmuSource) -> list[tuple[Path, Path]]:
+    """`(bundle root, C file)` for the compiled steps of this FMU's own package
+    (`fmus/<name>/*.c`); the other FMUs bundle the files but do not use them."""
+    return [(root, c_file) for root in source.bundle
+            for c_file in sorted((root / source.name).glob("*.c"))]
+
+
 def _compiled_kernels(source: FmuSource, tmp: Path) -> dict[str, Path]:
-    """Every C file of the bundled packages (the compiled steps, `fmus/*/kernel.c`), compiled
-    for this platform: `{archive name: library}`, each library beside its source in the FMU's
-    resources. Empty without a C compiler (the FMU then runs its Python models;
-    `fmus.common.native`)."""
+    """This FMU's C kernels compiled for this platform: `{archive name: library}`, each library
+    beside its source in the FMU's resources. Empty without a C compiler (the FMU then runs its
+    Python model; `fmus.common.native`)."""
     if native.compiler() is None:
         return {}
     out = {}
-    for root in source.bundle:
-        for c_file in sorted(root.rglob("*.c")):
-            rel = c_file.parent.relative_to(root.parent)
-            name = native.library_name(c_file)
-            out[f"resources/{rel.as_posix()}/{name}"] = native.build(c_file, tmp / "native" / name)
+    for root, c_file in _kernel_sources(source):
+        rel = c_file.parent.relative_to(root.parent)
+        name = native.library_name(c_file)
+        out[f"resources/{rel.as_posix()}/{name}"] = native.build(c_file, tmp / "native" / name)
     return out
 
 
 def _annotate_archive(built: Path, target: Path, interface, extra: dict[str, Path]) -> None:
     """Copy the archive with its modelDescription.xml annotated from the variable table, and
     the `extra` files added (archive name -> file)."""
-    partial = target.with_suffix(".fmu.part")
+    partial = target.with_name(f"{target.name}.{os.getpid()}.part")   # two builds at once
     with zipfile.ZipFile(built) as src, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
         for item in src.infolist():
             data = src.read(item)

@@ -148,7 +148,11 @@ def console() -> None:
     try:
         code = main()
     except SystemExit as exc:                   # argparse: --help, usage errors
-        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+        code = exc.code
+        if not isinstance(code, int):           # as the interpreter does: None 0, text 1
+            if code is not None:
+                print(code, file=sys.stderr)
+            code = 0 if code is None else 1
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)

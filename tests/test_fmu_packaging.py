@@ -95,13 +95,14 @@ FRESH_PROCESS = textwrap.dedent("""
 
 def test_fmus_load_one_after_another_in_a_fresh_process(fmu_paths, tmp_path):
     """... and MotorProp steps with the kernel compiled into it by the build (issue 6), which an
-    FMU never compiles: the kernel cache stays empty."""
+    FMU never compiles: the kernel cache stays empty; here with no C compiler on the PATH."""
     import os
     from fmus.common import native
     paths = [str(fmu_paths[n]) for n in FMU_NAMES]
     script = FRESH_PROCESS.format(checkout=str(CHECKOUT), paths=paths)
-    env = {k: v for k, v in os.environ.items() if k != "COSIM_NATIVE"}
+    env = {k: v for k, v in os.environ.items() if k not in ("COSIM_NATIVE", "CC")}
     env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
+    env["PATH"] = str(Path(sys.executable).parent)          # no cc, no gcc
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                           cwd="/", timeout=300, env=env)
     assert proc.returncode == 0, proc.stderr
@@ -115,6 +116,19 @@ def test_fmus_load_one_after_another_in_a_fresh_process(fmu_paths, tmp_path):
     assert native.compiler() is not None, "the build needs a C compiler for the kernels"
     assert report["MotorProp"]["compiled_step"] == 1
     assert not (tmp_path / "cache").exists()
+
+
+@pytest.mark.parametrize("name", FMU_NAMES)
+def test_only_motor_prop_carries_its_compiled_step_built_from_this_source(fmu_paths, name):
+    """The build compiles fmus/motor_prop/kernel.c into MotorProp only (the other FMUs bundle
+    the source but never use it), under the name of this source's digest."""
+    import zipfile
+    from fmus.common import native
+    from fmus.motor_prop import kernel
+    with zipfile.ZipFile(fmu_paths[name]) as z:
+        libraries = [n for n in z.namelist() if "/kernel-" in n]
+    expected = [f"resources/fmus/motor_prop/{native.library_name(kernel.SOURCE)}"]
+    assert libraries == (expected if name == "motor_prop" else [])
 
 
 def test_fmu_in_a_python_host_runs_its_bundled_code_and_leaves_the_host_alone(fmu_paths):

@@ -308,7 +308,7 @@ def test_damaged_propeller_rotor_gives_less_thrust():
 def test_step_error_leaves_state_untouched():
     m = MotorPropModel(P, TABLE)
     before = (list(m.omega_r), list(m.integ), list(m.out.thrust))
-    with pytest.raises(ValueError, match="step h = 0.0 s; allowed: > 0"):
+    with pytest.raises(ValueError, match="step h = 0.0 s; allowed: > 0 and finite"):
         m.step(0.0, [0.5] * 4)
     assert (m.omega_r, m.integ, m.out.thrust) == before
 

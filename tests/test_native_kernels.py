@@ -9,6 +9,7 @@ model, with a warning naming the file, when a kernel cannot be built.
 """
 from __future__ import annotations
 
+import math
 import random
 import warnings
 from pathlib import Path
@@ -68,6 +69,38 @@ def test_motor_kernel_gives_the_python_steps_doubles(motor_lib, seed):
         py.step(h, duty, wind, rho, omega, eff)
         c.step(h, duty, wind, rho, omega, eff)
         assert motor_state(c) == motor_state(py), f"step {k}"
+
+
+@pytest.mark.parametrize("esc_mode", [0, 1])
+def test_motor_kernel_keeps_the_sign_of_zero_inputs_as_python(motor_lib, esc_mode):
+    """Duty 0.0 then -0.0, wind 0.0 then -0.0: `-0.0 == 0.0`, yet the outputs computed from
+    them differ in the sign of zero (a voltage of -0.0 V in results.csv); both paths must agree."""
+    params = motor.MotorPropParams(esc_mode=esc_mode)
+    py, c = motor.MotorPropModel(params, TABLE), motor.MotorPropModel(params, TABLE,
+                                                                     kernel_lib=motor_lib)
+    for duty, wind in (([0.0] * 4, [0.0] * 3), ([-0.0] * 4, [-0.0] * 3), ([0.0] * 4, [0.0] * 3),
+                       ([0.5] * 4, [-0.0, 0.0, -0.0])):
+        py.step(1e-3, duty, wind, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        c.step(1e-3, duty, wind, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        assert motor_state(c) == motor_state(py), (duty, wind)
+
+
+def test_motor_kernel_rejects_what_python_rejects_and_keeps_the_state(motor_lib):
+    """A finite but absurd attitude (|rho| = 1e200) makes the rotation matrix NaN; the Python
+    step's table look-up raises ValueError and restores its state; so must the kernel's. A step
+    that is not finite is refused before either runs."""
+    params = motor.MotorPropParams()
+    for lib in (None, motor_lib):
+        m = motor.MotorPropModel(params, TABLE, kernel_lib=lib)
+        m.step(1e-3, [0.6] * 4, [3.0, 1.0, 0.0], (0.01, 0.0, 0.0), (0.1, 0.0, 0.0))
+        before = motor_state(m)
+        with pytest.raises(ValueError, match="cannot convert float NaN to integer"):
+            m.step(1e-3, [0.6] * 4, [3.0, 1.0, 0.0], (1e200, 0.0, 0.0), (0.1, 0.0, 0.0))
+        assert motor_state(m) == before, lib
+        for h in (math.inf, math.nan, 0.0):
+            with pytest.raises(ValueError, match="allowed: > 0 and finite"):
+                m.step(h, [0.6] * 4)
+        assert motor_state(m) == before
 
 
 def test_motor_exact_bemt_mode_runs_python(motor_lib):

@@ -2,14 +2,16 @@
 
 A kernel does exactly what its Python model does, operation for operation, in C (each kernel's
 test compares the two bit for bit); the Python model stays the reference and the fallback. The
-library's file name carries a digest of the C source and the compile flags, so a library built
-from another version of the source is never loaded.
+library's file name carries a digest of the C source and the compile flags (and, in the user
+cache, of the compiler command), so a library built from another version of the source is never
+loaded.
 
-Where a library is looked for, in order: beside the C source (`cosim build` puts one there inside
-each FMU), then the user cache (`$XDG_CACHE_HOME/quadrotor-cosim/kernels`, default
-`~/.cache/...`), where `load(..., build_if_missing=True)` compiles one with the C compiler (`$CC`, else
-`cc`) if there is none yet. An FMU never compiles: without a library for its platform it runs
-the Python model. `COSIM_NATIVE=0` in the environment turns kernels off everywhere.
+Where a library is looked for, in order: beside the C source (`cosim build` puts one there in
+the FMU that uses it), then the user cache (`$XDG_CACHE_HOME/quadrotor-cosim/kernels`, default
+`~/.cache/...`), where `load(..., build_if_missing=True)` compiles one with the C compiler
+(`$CC`, else `cc`) if there is none yet. An FMU never compiles: without a library for its
+platform it runs the Python model. `COSIM_NATIVE=0` in the environment turns kernels off
+everywhere.
 """
 from __future__ import annotations
 
@@ -33,10 +35,14 @@ def enabled() -> bool:
     return os.environ.get("COSIM_NATIVE", "1") != "0"
 
 
-def library_name(source: Path) -> str:
-    """`<stem>-<digest>.<platform>.so`: the digest covers the source and CFLAGS."""
+def library_name(source: Path, cc: str | None = None) -> str:
+    """`<stem>-<digest>.<platform>.so`: the digest covers the source, CFLAGS and, for the user
+    cache, the compiler command `cc` (`$CC` may carry flags of its own). The library `cosim
+    build` puts beside the source in an FMU is named without it: the FMU comes with it."""
     h = hashlib.sha256(Path(source).read_bytes())
     h.update(" ".join(CFLAGS).encode())
+    if cc is not None:
+        h.update(cc.encode())
     platform = sysconfig.get_platform().replace("-", "_")
     suffix = ".dll" if sys.platform == "win32" else ".so"
     return f"{Path(source).stem}-{h.hexdigest()[:16]}.{platform}{suffix}"
@@ -91,25 +97,27 @@ def load(source: Path, build_if_missing: bool = False,
 
 
 def _find_or_build(source: Path, build_if_missing: bool) -> ctypes.CDLL | None:
-    name = library_name(source)
-    if name in _loaded:              # e.g. the same FMU instantiated again from a new folder
-        return _loaded[name]
-    for folder in (Path(source).parent, cache_dir()):
-        path = folder / name
+    cc = compiler()
+    candidates = [source.parent / library_name(source)]
+    if cc is not None:
+        candidates.append(cache_dir() / library_name(source, cc))
+    for path in candidates:
+        if path.name in _loaded:     # e.g. the same FMU instantiated again from a new folder
+            return _loaded[path.name]
         if path.exists():
             try:
                 lib = ctypes.CDLL(str(path))
             except OSError:
                 continue
-            _loaded[name] = lib
+            _loaded[path.name] = lib
             return lib
-    if build_if_missing and compiler() is not None:
+    if build_if_missing and cc is not None:
+        path = candidates[-1]
         try:
-            path = build(source, cache_dir() / name)
-            lib = ctypes.CDLL(str(path))
+            lib = ctypes.CDLL(str(build(source, path)))
         except (RuntimeError, OSError) as exc:
             warnings.warn(f"{exc}; running the Python model instead", RuntimeWarning)
             return None
-        _loaded[name] = lib
+        _loaded[path.name] = lib
         return lib
     return None

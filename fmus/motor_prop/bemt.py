@@ -366,14 +366,15 @@ class RotorTables:
             if (other.lc0, other.lc1, other.mu0, other.mu1, other.n_lc, other.n_mu) != \
                     (t.lc0, t.lc1, t.mu0, t.mu1, t.n_lc, t.n_mu):
                 raise ValueError("RotorTables: the tables must share one grid")
-        self._grid = (t.lc0, t._inv_dlc, t.mu0, t._inv_dmu, t.n_lc - 1, t.n_mu - 1, t.n_mu)
-        self._lists = [(tab._ct, tab._cq) for tab in tables]   # shared by equal rotors
+        # (lambda_c0, 1/d lambda_c, mu0, 1/d mu, last lambda_c index, last mu index, mu nodes)
+        self.grid = (t.lc0, t._inv_dlc, t.mu0, t._inv_dmu, t.n_lc - 1, t.n_mu - 1, t.n_mu)
+        self.lists = [(tab._ct, tab._cq) for tab in tables]    # flat C_T, C_Q; shared by equal rotors
 
     def __call__(self, lambda_cs, mus) -> tuple[list[float], list[float]]:
         """Bilinear interpolation, arguments clamped to the grid's edges."""
-        lc0, inv_dlc, mu0, inv_dmu, nl, nm, n_mu = self._grid
+        lc0, inv_dlc, mu0, inv_dmu, nl, nm, n_mu = self.grid
         out_t, out_q = [], []
-        for (ct, cq), lambda_c, mu in zip(self._lists, lambda_cs, mus):
+        for (ct, cq), lambda_c, mu in zip(self.lists, lambda_cs, mus):
             x = (lambda_c - lc0) * inv_dlc
             y = (mu - mu0) * inv_dmu
             if x <= 0.0:

@@ -1,7 +1,7 @@
 /* One step of the four actuators in fast-BEMT mode: the same arithmetic as the Python reference
  * (fmus/motor_prop/model.py: MotorPropModel._set_inputs, _aero, _substep, _make_rates,
  * _publish; bemt.RotorTables), operation for operation and in the same order, so that the two
- * give the same doubles bit for bit (tests/test_motor_prop_kernel.py). Built without
+ * give the same doubles bit for bit (tests/test_native_kernels.py). Built without
  * floating-point contraction (-ffp-contract=off): a fused multiply-add would round differently.
  *
  * Any change to the physics is made in the Python model first, then here; the test compares the
@@ -69,10 +69,11 @@ static void hub_air_velocity(const double *p, const double *in, double *hub)
     }
 }
 
-/* MotorPropModel._aero in fast mode: inflow ratios, then RotorTables (bilinear). */
-static void aero(const double *p, const double *const *tables, const double *hub,
-                 const double *w, double *lc_out, double *mu_out, double *ct_out,
-                 double *cq_out)
+/* MotorPropModel._aero in fast mode: inflow ratios, then RotorTables (bilinear). Returns 1 if
+ * an argument of the look-up is NaN (where Python's int() raises), else 0. */
+static int aero(const double *p, const double *const *tables, const double *hub,
+                const double *w, double *lc_out, double *mu_out, double *ct_out,
+                double *cq_out)
 {
     double lo = p[P_LC_LO], hi = p[P_LC_HI], mu_hi = p[P_MU_HI];
     double lc0 = p[P_T_LC0], inv_dlc = p[P_T_INV_DLC], mu0 = p[P_T_MU0], inv_dmu = p[P_T_INV_DMU];
@@ -90,6 +91,8 @@ static void aero(const double *p, const double *const *tables, const double *hub
         mu_out[r] = mu;
         double x = (lc - lc0) * inv_dlc;
         double y = (mu - mu0) * inv_dmu;
+        if (isnan(x) || isnan(y))
+            return 1;
         if (x <= 0.0)
             x = 0.0;
         else if (x >= nl)
@@ -113,6 +116,7 @@ static void aero(const double *p, const double *const *tables, const double *hub
         ct_out[r] = a * ct[k] + b * ct[k + 1] + c * ct[k2] + d * ct[k2 + 1];
         cq_out[r] = a * cq[k] + b * cq[k + 1] + c * cq[k2] + d * cq[k2 + 1];
     }
+    return 0;
 }
 
 /* _make_rates: (dOmega/dt, dI/dt, dOmega_ref/dt) of one rotor. */
@@ -204,9 +208,11 @@ static void publish(const double *p, const double *state, double *out)
     }
 }
 
-/* MotorPropModel.step in fast mode: advance `state` by h > 0 with the inputs held. */
-void motor_step(const double *p, const double *const *tables, double h, const double *in,
-                double *state, double *out)
+/* MotorPropModel.step in fast mode: advance `state` by a finite h > 0 with the inputs held.
+ * Returns 0, or 1 if the aerodynamics met a NaN (`state` then partly advanced: the caller keeps
+ * its own copy, as the Python step restores its state). */
+int motor_step(const double *p, const double *const *tables, double h, const double *in,
+               double *state, double *out)
 {
     for (int r = 0; r < ROTORS; r++) {           /* _set_inputs: the command */
         double d = in[I_DUTY + r], e = in[I_EFF + r];
@@ -220,10 +226,14 @@ void motor_step(const double *p, const double *const *tables, double h, const do
         n = 1.0;
     double dt = h / n;
     for (long k = 0; k < (long)n; k++) {
-        aero(p, tables, out + O_HUB, state + S_W, out + O_LC, out + O_MU, out + O_CT,
-             out + O_CQ);
+        if (aero(p, tables, out + O_HUB, state + S_W, out + O_LC, out + O_MU, out + O_CT,
+                 out + O_CQ))
+            return 1;
         substep(p, dt, out + O_COMMAND, out + O_CQ, state);
     }
-    aero(p, tables, out + O_HUB, state + S_W, out + O_LC, out + O_MU, out + O_CT, out + O_CQ);
+    if (aero(p, tables, out + O_HUB, state + S_W, out + O_LC, out + O_MU, out + O_CT,
+             out + O_CQ))
+        return 1;
     publish(p, state, out);
+    return 0;
 }

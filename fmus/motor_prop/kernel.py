@@ -30,7 +30,7 @@ _D = ctypes.POINTER(ctypes.c_double)
 def load(build_if_missing: bool = False, source: Path | str = SOURCE) -> ctypes.CDLL | None:
     """The library of `source` (an FMU passes the copy in its own resources folder)."""
     return native.load(Path(source), build_if_missing, {
-        "motor_step": ([_D, ctypes.POINTER(_D), ctypes.c_double, _D, _D, _D], None)})
+        "motor_step": ([_D, ctypes.POINTER(_D), ctypes.c_double, _D, _D, _D], ctypes.c_int)})
 
 
 class MotorKernel:
@@ -47,7 +47,7 @@ class MotorKernel:
         # one C array per distinct table list (rotors with the same propeller share one)
         arrays: dict[int, ctypes.Array] = {}
         ptrs = []
-        for ct, cq in tables._lists:
+        for ct, cq in tables.lists:
             for lst in (ct, cq):
                 if id(lst) not in arrays:
                     arrays[id(lst)] = (ctypes.c_double * len(lst))(*lst)
@@ -62,8 +62,9 @@ class MotorKernel:
 
     def step(self, h: float, state: list, duty, wind_ned, rho, omega, effectiveness
              ) -> tuple[list, list]:
-        """Advance `state` (`[*omega_r, *integ, *ref]`, 12 floats) by `h`; returns
-        `(new state, out)` as lists."""
+        """Advance `state` (`[*omega_r, *integ, *ref]`, 12 floats) by a finite `h` > 0; returns
+        `(new state, out)` as lists. ValueError, as the Python step's table look-up raises, if
+        the aerodynamics meet a NaN (a finite but absurd input, such as |rho| = 1e200)."""
         a = self._in
         a[0:4] = duty
         a[4:7] = wind_ned
@@ -72,5 +73,6 @@ class MotorKernel:
         a[13:17] = effectiveness
         self._state[:] = state
         self._h.value = h
-        self._call(self._p, self._tables, self._h, a, self._state, self._out)
+        if self._call(self._p, self._tables, self._h, a, self._state, self._out):
+            raise ValueError("cannot convert float NaN to integer")
         return self._state[:], self._out[:]

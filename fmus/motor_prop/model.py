@@ -198,13 +198,22 @@ def attenuation_factors(wx: float, wy: float, positions, gamma_w: float) -> list
     `d_i` is the distance of rotor i behind the windward rotor along the wind direction (the
     rotor whose hub projects furthest upwind has `d = 0`, the full wind).
     """
-    w = math.sqrt(wx * wx + wy * wy)       # not math.hypot, whose last bit the C kernel lacks
+    # not math.hypot: CPython has its own algorithm for it, whose last bit the C kernel's libm
+    # need not share (this squares overflow only for winds above 1e154 m/s)
+    w = math.sqrt(wx * wx + wy * wy)
     if w < 1e-12:
         return [1.0] * len(positions)
     ux, uy = wx / w, wy / w
     s = [p[0] * ux + p[1] * uy for p in positions]
     s0 = min(s)
     return [max(1.0 - gamma_w * (si - s0), 0.0) for si in s]
+
+
+def _same_zero_signs(a, b) -> bool:
+    """For tuples of float tuples that are `==`: whether their zeros have the same signs too
+    (`-0.0 == 0.0`, but the outputs computed from them differ in the sign of zero)."""
+    return all(x != 0.0 or math.copysign(1.0, x) == math.copysign(1.0, y)
+               for u, v in zip(a, b) for x, y in zip(u, v))
 
 
 def hub_air_velocity(wind_ned, rho, omega, positions, gamma_w: float) -> list[tuple]:
@@ -371,7 +380,7 @@ class MotorPropModel:
     def _kernel_constants(self) -> dict:
         """The constants `kernel.c` works with (`kernel.PARAMS`), as the Python step has them."""
         p = self.params
-        lc0, inv_dlc, mu0, inv_dmu, nl, nm, n_mu = self.tables._grid
+        lc0, inv_dlc, mu0, inv_dmu, nl, nm, n_mu = self.tables.grid
         return {
             "kt": self._kt, "inv_kv": self._inv_kv, "inv_rm": self._inv_rm, "inv_j": self._inv_j,
             "i0": self._i0, "vb": self._vb, "ks_t": self._ks_t, "ks_q": self._ks_q,
@@ -388,7 +397,7 @@ class MotorPropModel:
     # -- pieces ---------------------------------------------------------------------------
     def _set_inputs(self, duty, wind_ned, rho, omega, effectiveness):
         raw = (tuple(duty), tuple(wind_ned), tuple(rho), tuple(omega), tuple(effectiveness))
-        if raw == self._raw_inputs:
+        if raw == self._raw_inputs and _same_zero_signs(raw, self._raw_inputs):
             return                    # unchanged: keep the same objects (the aero cache keys)
         r = []
         for d, e in zip(raw[0], raw[4]):
@@ -537,8 +546,8 @@ class MotorPropModel:
 
         Raises ValueError (state untouched) if `h` is not positive.
         """
-        if not h > 0.0:
-            raise ValueError(f"step h = {h!r} s; allowed: > 0")
+        if not h > 0.0 or h == math.inf:
+            raise ValueError(f"step h = {h!r} s; allowed: > 0 and finite")
         if self._kernel is not None:
             return self._step_native(h, duty, wind_ned, rho, omega, effectiveness)
         n = max(1, math.ceil(h / self.params.max_substep - 1e-9))
