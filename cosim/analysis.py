@@ -70,13 +70,15 @@ def observer_error(res: Results, cfg: dict) -> np.ndarray | None:
     return res.vector(cfg["dtau_hat"]) - truth
 
 
-def holding(res: Results, cfg: dict) -> np.ndarray:
+def holding(res: Results, cfg: dict, count_start: bool = True) -> np.ndarray:
     """Mask of the samples at least `hold_after_step` s after the last change of the reference:
-    where the error measures holding an attitude (disturbance rejection), not a step response."""
+    where the error measures holding an attitude (disturbance rejection), not a step response.
+    With `count_start` the start counts as a change (the vehicle starts level whatever the first
+    reference is); without it only real reference steps are left out."""
     t = res.time
     ref = res.vector(cfg["reference"])
-    # the start counts as a change: the vehicle starts level whatever the first reference is
-    changes = np.concatenate((t[:1], t[1:][np.any(np.abs(np.diff(ref, axis=0)) > 1e-12, axis=1)]))
+    steps = t[1:][np.any(np.abs(np.diff(ref, axis=0)) > 1e-12, axis=1)]
+    changes = np.concatenate((t[:1], steps)) if count_start else np.concatenate(([-np.inf], steps))
     last_change = changes[np.searchsorted(changes, t, side="right") - 1]
     return t - last_change >= cfg["hold_after_step"]
 
@@ -125,3 +127,15 @@ def case_metrics(case: str, res: Results, analysis: dict) -> CaseMetrics:
     if f"{cfg['duty']}[1]" in res:
         out["peak_duty"] = float(np.max(res.vector(cfg["duty"], 4)))
     return CaseMetrics(case, out)
+
+
+def metrics_table(metrics: list[CaseMetrics]) -> str:
+    """A fixed-width text table: one row per metric, one column per case."""
+    if not metrics:
+        return ""
+    keys = list(dict.fromkeys(k for m in metrics for k in m.values))
+    lines = [f"{'metric':34s}" + "".join(f"{m.case:>14s}" for m in metrics)]
+    for k in keys:
+        cells = "".join(f"{m.values.get(k, float('nan')):14.4g}" for m in metrics)
+        lines.append(f"{k:34s}{cells}")
+    return "\n".join(lines)

@@ -25,7 +25,6 @@ from fmus.common import native
 
 PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 FMUS_DIR = PACKAGE_ROOT / "fmus"
-DEFAULT_OUT = Path("build") / "fmus"
 # folder name -> FMI model name (each interface.py declares the same MODEL_NAME)
 MODEL_NAMES = {"dryden_wind": "DrydenWind", "motor_prop": "MotorProp",
                "rigid_body": "RigidBody", "ftadrc_controller": "FtadrcController"}
@@ -74,6 +73,17 @@ def source_digest(source: FmuSource) -> str:
     return h.hexdigest()
 
 
+def default_fmu_dir(names=FMU_NAMES) -> Path:
+    """Where `cosim run` and `cosim build` keep the FMUs unless told otherwise: a folder of the
+    per-user cache named by the digest of their sources
+    (`$XDG_CACHE_HOME/quadrotor-cosim/fmus/<digest>`, default `~/.cache/...`), so FMUs are built
+    once per source version, whatever the current directory, and two checkouts never fight."""
+    h = hashlib.sha256()
+    for name in sorted(names):
+        h.update(source_digest(project_source(name)).encode())
+    return native.cache_dir().parent / "fmus" / h.hexdigest()[:16]
+
+
 def build_one(source: FmuSource, out_dir: Path, force: bool = False) -> tuple[Path, bool]:
     """Build one FMU unless it is up to date. Returns (path, rebuilt)."""
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -98,8 +108,11 @@ def build_one(source: FmuSource, out_dir: Path, force: bool = False) -> tuple[Pa
             raise RuntimeError(f"building {source.name} failed:\n{run.stdout}\n{run.stderr}")
         _annotate_archive(built, target, source.interface, _compiled_kernels(source, Path(tmp)))
 
+    stamps = json.loads(stamps_path.read_text()) if stamps_path.exists() else {}  # others' too
     stamps[source.name] = digest
-    stamps_path.write_text(json.dumps(stamps, indent=1, sort_keys=True))
+    partial = stamps_path.with_name(f"{_STAMP_FILE}.{os.getpid()}.part")
+    partial.write_text(json.dumps(stamps, indent=1, sort_keys=True))
+    partial.replace(stamps_path)
     return target, True
 
 
@@ -139,17 +152,19 @@ def _annotate_archive(built: Path, target: Path, interface, extra: dict[str, Pat
     partial.replace(target)
 
 
-def build_fmus(out_dir: Path | str = DEFAULT_OUT, names=None, force: bool = False,
-               log=None) -> dict[str, Path]:
-    """Build (or reuse) the project's FMUs; returns `{folder name: .fmu path}`."""
-    out_dir = Path(out_dir)
+def build_fmus(out_dir: Path | str | None = None, names=None, force: bool = False,
+               log=None, verbose: bool = False) -> dict[str, Path]:
+    """Build (or reuse) the project's FMUs into `out_dir` (default: `default_fmu_dir()`);
+    returns `{folder name: .fmu path}`. `log` hears of each FMU built (with `verbose`, of
+    those up to date too)."""
+    out_dir = Path(out_dir) if out_dir is not None else default_fmu_dir()
     if log and native.compiler() is None:
         log("no C compiler found ($CC, cc, gcc): the FMUs will run the Python models "
             "(the same results, slower)")
     paths = {}
     for name in names or FMU_NAMES:
         path, rebuilt = build_one(project_source(name), out_dir, force)
-        if log:
+        if log and (rebuilt or verbose):
             log(f"{'built' if rebuilt else 'up to date'}: {path}")
         paths[name] = path
     return paths

@@ -6,7 +6,6 @@ import os
 import sys
 from pathlib import Path
 
-from cosim.build import DEFAULT_OUT
 
 
 def _parse_value(text: str):
@@ -24,6 +23,13 @@ def _parse_value(text: str):
     return values if len(values) > 1 else values[0]
 
 
+def _parse_seed(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}; allowed: a whole number") from None
+
+
 def _parse_set(item: str):
     if "=" not in item:
         raise argparse.ArgumentTypeError(f"--set {item!r}: expected instance.variable=value")
@@ -33,7 +39,7 @@ def _parse_set(item: str):
 
 def cmd_build(args) -> int:
     from cosim.build import build_fmus
-    build_fmus(args.out, force=args.force, log=print)
+    build_fmus(args.out, force=args.force, log=print, verbose=True)
     return 0
 
 
@@ -47,7 +53,10 @@ def cmd_validate(args) -> int:
     from fmpy.validation import validate_fmu
     bad = 0
     for path in args.fmu:
-        problems = validate_fmu(str(path))
+        try:
+            problems = validate_fmu(str(path))
+        except Exception as exc:    # fmpy raises for what is not an FMU archive at all
+            problems = [f"not an FMU archive: {exc}"]
         print(f"{path}: {'OK' if not problems else f'{len(problems)} problem(s)'}")
         for p in problems:
             print(f"  {p}")
@@ -68,8 +77,18 @@ def cmd_run(args) -> int:
     from cosim.runner import RunOptions, run
     options = RunOptions(scenario=args.scenario, out_dir=args.out, cases=args.case or [],
                          overrides=dict(args.set or []), stop_time=args.stop_time,
-                         fmu_dir=args.fmu_dir, plots=not args.no_plots)
-    outcomes = run(options)
+                         seed=args.seed, fmu_dir=args.fmu_dir, plots=not args.no_plots,
+                         isolate=True)
+    try:
+        outcomes = run(options)
+    except KeyboardInterrupt:
+        print("interrupted before the first case started; nothing was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    for o in outcomes:
+        if o.status == "interrupted":
+            print(f"interrupted: case {o.case} stopped at t = {o.end_time:g} s; the results up "
+                  f"to that step are in {o.case_dir}", file=sys.stderr)
+            return EXIT_INTERRUPTED
     failed = [o for o in outcomes if not o.ok]
     for o in failed:
         print(f"error: case {o.case} stopped at t = {o.end_time:g} s: {o.message}\n"
@@ -84,12 +103,20 @@ def cmd_wind_plot(args) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (the usage block is one `--help` away)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def make_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="cosim", description="FTADRC quadrotor attitude co-simulation")
+    p = _Parser(prog="cosim", description="FTADRC quadrotor attitude co-simulation")
     sub = p.add_subparsers(dest="command", required=True)
 
     b = sub.add_parser("build", help="build the four FMUs (only those whose sources changed)")
-    b.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder [build/fmus]")
+    b.add_argument("--out", type=Path, default=None,
+                   help="output folder [the per-user cache, ~/.cache/quadrotor-cosim/fmus/<digest>]")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
     b.set_defaults(func=cmd_build)
 
@@ -108,12 +135,16 @@ def make_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="run a scenario (default: paper_simulation)")
     r.add_argument("scenario", nargs="?", default="paper_simulation",
                    help="a shipped scenario name or a path to a .toml file")
-    r.add_argument("--out", type=Path, default=None, help="results folder [results/<scenario>]")
+    r.add_argument("--out", type=Path, default=None,
+                   help="results folder [results/<scenario> in the current directory]")
     r.add_argument("--case", action="append", help="run only this case (repeatable)")
     r.add_argument("--set", action="append", type=_parse_set, metavar="INST.VAR=VALUE",
                    help="override a parameter or input for every case (repeatable)")
     r.add_argument("--stop-time", type=float, default=None, help="simulated seconds")
-    r.add_argument("--fmu-dir", type=Path, default=DEFAULT_OUT, help="where FMUs are built")
+    r.add_argument("--seed", type=_parse_seed, default=None,
+                   help="replace the scenario's seed (wind and noise streams)")
+    r.add_argument("--fmu-dir", type=Path, default=None,
+                   help="where FMUs are built [the per-user cache]")
     r.add_argument("--no-plots", action="store_true", help="write results only")
     r.set_defaults(func=cmd_run)
 
@@ -124,16 +155,32 @@ def make_parser() -> argparse.ArgumentParser:
     return p
 
 
+EXIT_INTERRUPTED = 130   # 128 + SIGINT, as a shell reports a process ended by Ctrl-C
+
+
 def main(argv=None) -> int:
+    """Run one command; every error is one line on stderr: exit 2 for what the user gave
+    (scenario, option, FMU, busy output folder), 3 for a bug of ours."""
     from cosim.fmu_instance import FmuError
     from cosim.scenario import ScenarioError
 
     args = make_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ScenarioError, FmuError, RuntimeError, OSError) as exc:
+    except BrokenPipeError:
+        raise
+    except (ScenarioError, FmuError, RuntimeError, OSError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as exc:
+        if os.environ.get("COSIM_DEBUG"):
+            raise
+        print(f"internal error: {type(exc).__name__}: {exc} (COSIM_DEBUG=1 shows the "
+              "traceback; please report it)", file=sys.stderr)
+        return 3
 
 
 def console() -> None:
@@ -147,15 +194,27 @@ def console() -> None:
     """
     try:
         code = main()
+        sys.stdout.flush()
     except SystemExit as exc:                   # argparse: --help, usage errors
         code = exc.code
         if not isinstance(code, int):           # as the interpreter does: None 0, text 1
             if code is not None:
                 print(code, file=sys.stderr)
             code = 0 if code is None else 1
-    sys.stdout.flush()
-    sys.stderr.flush()
+    except BrokenPipeError:                     # `cosim info X | head`: the reader left
+        code = EXIT_BROKEN_PIPE
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        code = EXIT_BROKEN_PIPE
+    try:
+        sys.stderr.flush()
+    except BrokenPipeError:
+        pass
     os._exit(code)
+
+
+EXIT_BROKEN_PIPE = 141   # 128 + SIGPIPE, what a shell shows for a writer whose reader left
 
 
 if __name__ == "__main__":

@@ -37,8 +37,8 @@ def resolve_fmu(name_or_path: str) -> Path:
         return p
     by_model = {m.lower(): n for n, m in MODEL_NAMES.items()}
     folder = by_model.get(name_or_path.lower(), name_or_path)
-    from cosim.build import DEFAULT_OUT, build_fmus
-    return build_fmus(DEFAULT_OUT, names=[project_source(folder).name])[folder]
+    from cosim.build import build_fmus
+    return build_fmus(names=[project_source(folder).name])[folder]
 
 
 def describe(name_or_path: str, markdown: bool = False) -> str:

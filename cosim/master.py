@@ -14,11 +14,14 @@ import math
 import sys
 import time as wallclock
 from dataclasses import dataclass, field
+from fractions import Fraction
 from operator import itemgetter
 from pathlib import Path
 from typing import Callable
 
+from cosim import run_folder
 from cosim.fmu_instance import FmuError, FmuInstance
+from cosim.interrupt import deferred_interrupt
 from cosim.results import CsvRecorder, versions, write_json
 from cosim.scenario import Resolved, ScenarioError, is_multiple
 
@@ -28,7 +31,7 @@ _TICK_TOLERANCE = 1e-9
 @dataclass
 class RunOutcome:
     case: str
-    status: str            # "completed" or "failed"
+    status: str            # "completed", "failed" or "interrupted"
     message: str
     end_time: float        # simulated time of the last good row, s
     wall_time: float       # s
@@ -55,6 +58,7 @@ class _Wired:
     ref_timed: list[tuple[Callable[[float], float], int]] = field(default_factory=list)
     out_refs: list[int] = field(default_factory=list)
     out_slots: list[int] = field(default_factory=list)
+    out_discrete: list[tuple[int, str]] = field(default_factory=list)   # (slot, Integer output)
 
 
 def ticks_of(step: float, base: float, what: str) -> int:
@@ -73,158 +77,242 @@ def expand_value(names: list[str], value, key: str) -> list[tuple[str, float]]:
     return list(zip(names, values))
 
 
-def run_case(resolved: Resolved, case_name: str, fmu_files: dict[str, Path], out_dir: Path,
-             parameter_names: Callable[[str], list[str]], overrides: dict | None = None,
-             stop_time: float | None = None, progress: Callable[[float], None] | None = None,
-             instance_factory: Callable | None = None) -> RunOutcome:
-    """Run one case of a checked scenario into `out_dir/<case>/`.
+def tick_clock(base: float) -> Callable[[int], float]:
+    """`k -> time of tick k` as the double nearest the exact decimal `k * base`: with
+    base = 0.001 s tick 9 is 0.009, where the product 9 * 0.001 gives 0.009000000000000001."""
+    frac = Fraction(base).limit_denominator(10**9)
+    if float(frac) == base:
+        p, q = frac.numerator, frac.denominator
+        return lambda k: k * p / q            # int / int: correctly rounded
+    return lambda k: k * base
 
-    `fmu_files` maps instance name to .fmu; `parameter_names(name)` expands "inst.var" to its
-    scalar names (vector bases to their elements). `instance_factory(instance, path)` makes
-    the object an instance is stepped through: by default an `FmuInstance` of the .fmu;
-    `cosim.direct.direct_factory()` runs the same slave classes in this process without FMI.
-    """
+
+def case_parameters(resolved: Resolved, case_name: str, overrides: dict | None = None,
+                    seed: int | None = None) -> dict[str, dict[str, float]]:
+    """Parameter values per instance: scenario, then case, then command-line overrides.
+
+    `seed` replaces the scenario's; each instance with a `seed` parameter gets its own stream
+    `seed + 1000 k` (k its place in [fmus]). Raises `ScenarioError` before anything runs."""
     sc = resolved.scenario
     case = sc.case(case_name)
-    stop = stop_time if stop_time is not None else sc.stop_time
-    case_dir = Path(out_dir) / case.name
-    case_dir.mkdir(parents=True, exist_ok=True)
-    started = wallclock.perf_counter()
-    meta = {"scenario": sc.name, "scenario_file": str(sc.path), "case": case.name,
-            "description": case.description, "seed": sc.seed, "stop_time": stop,
-            "versions": versions(), "fmus": {k: str(v) for k, v in fmu_files.items()},
-            "status": "running"}
-    write_json(case_dir / "run.json", meta)
-
-    # Parameter values per instance: scenario, then case, then command-line overrides.
+    seed = sc.seed if seed is None else seed
     params: dict[str, dict[str, float]] = {i.name: {} for i in sc.instances}
 
     def assign(full_name: str, value, key: str):
-        names = parameter_names(full_name)
-        for scalar, v in expand_value(names, value, key):
+        for scalar, v in expand_value(resolved.expand(full_name), value, key):
             inst, var = scalar.split(".", 1)
             params[inst][var] = int(v) if isinstance(v, bool) else v
 
     for k, inst in enumerate(sc.instances):
-        if sc.seed is not None and "seed" in _variable_names(resolved, inst.name):
-            # one stream per instance, all from the scenario's seed
-            params[inst.name]["seed"] = sc.seed + 1000 * k
+        if seed is not None and "seed" in resolved.variables.get(inst.name, ()):
+            params[inst.name]["seed"] = seed + 1000 * k
         for var, value in inst.parameters.items():
             assign(f"{inst.name}.{var}", value, f"fmus.{inst.name}.parameters.{var}")
     for name, value in case.parameters.items():
         assign(name, value, f"cases.{case.name}.parameters.{name}")
     for name, value in (overrides or {}).items():
         assign(name, value, f"--set {name}")
-    meta["parameters"] = params
+    return params
 
-    base = min(i.step for i in sc.instances)
-    n_ticks = ticks_of(stop, base, "stop_time")
-    record_every = ticks_of(sc.record_step, base, "record.step") if sc.record_step else 1
 
-    # The signal table: each instance's recorded outputs in one block (read with one slice
-    # assignment per step), then the reference signals; `row_of` picks the CSV's column order.
-    layout: list[str] = []
-    blocks: dict[str, tuple[int, int]] = {}
-    for inst in sc.instances:
-        mine = sorted((v.valueReference, f"{inst.name}.{var}") for var, v in
-                      resolved.variables[inst.name].items()
-                      if v.causality == "output" and f"{inst.name}.{var}" in resolved.recorded)
-        blocks[inst.name] = (len(layout), len(layout) + len(mine))
-        layout += [name for _, name in mine]
-    in_blocks = set(layout)
-    layout += [n for n in resolved.recorded if n not in in_blocks]   # reference targets
-    signal_index = {name: k for k, name in enumerate(layout)}
-    signals = [0.0] * len(layout)
-    row_of = _picker([signal_index[n] for n in resolved.recorded])
-    sources = {dst: src for src, dst in resolved.connections}
-    make = instance_factory or _fmu_factory(fmu_files)
+class _Interrupted(Exception):
+    """Ctrl-C seen between two ticks (cosim.interrupt)."""
 
-    wired: list[_Wired] = []
-    recorder = None
-    rows_time = 0.0
-    status, message = "completed", ""
-    try:
+
+class _System:
+    """A case's FMU instances wired to one signal table, up to and including initialisation.
+
+    The signal table holds each instance's recorded Real outputs in one block (read with one
+    slice assignment per step), its Integer outputs (read one by one, stored as floats), then
+    the reference signals; `row_of(signals)` gives a results row in the CSV's column order.
+    """
+
+    def __init__(self, resolved: Resolved):
+        sc = resolved.scenario
+        self.resolved = resolved
+        self.base = min(i.step for i in sc.instances)
+        layout: list[str] = []
+        self.blocks: dict[str, tuple[int, int]] = {}
+        self.discrete: dict[str, list[str]] = {}
+        for inst in sc.instances:
+            mine = sorted((v.valueReference, v.type, f"{inst.name}.{var}") for var, v in
+                          resolved.variables[inst.name].items()
+                          if v.causality == "output" and f"{inst.name}.{var}" in resolved.recorded)
+            reals = [name for _, kind, name in mine if kind == "Real"]
+            self.blocks[inst.name] = (len(layout), len(layout) + len(reals))
+            self.discrete[inst.name] = [name for _, kind, name in mine if kind != "Real"]
+            layout += reals + self.discrete[inst.name]
+        in_blocks = set(layout)
+        layout += [n for n in resolved.recorded if n not in in_blocks]   # reference targets
+        self.layout = layout
+        self.signal_index = {name: k for k, name in enumerate(layout)}
+        self.signals = [0.0] * len(layout)
+        self.row_of = _picker([self.signal_index[n] for n in resolved.recorded])
+        self.wired: list[_Wired] = []
+        self.by_name: dict[str, _Wired] = {}
+
+    def instantiate(self, make: Callable, fmu_files: dict[str, Path], stop_flag) -> None:
+        sc, index = self.resolved.scenario, self.signal_index
+        sources = {dst: src for src, dst in self.resolved.connections}
         for inst in sc.instances:
             fi = make(inst, fmu_files.get(inst.name))
-            w = _Wired(fi, ticks_of(inst.step, base, f"fmus.{inst.name}.step"), inst.step)
-            wired.append(w)
+            w = _Wired(fi, ticks_of(inst.step, self.base, f"fmus.{inst.name}.step"), inst.step)
+            self.wired.append(w)
+            self.by_name[inst.name] = w
             for dst, src in sources.items():
                 if dst.startswith(inst.name + "."):
                     w.in_refs += fi.refs([dst.split(".", 1)[1]])
-                    w.in_sources.append(signal_index[src])
+                    w.in_sources.append(index[src])
             for ref in sc.references:
                 if ref.target.startswith(inst.name + "."):
                     w.ref_refs += fi.refs([ref.target.split(".", 1)[1]])
                     w.ref_funcs.append(ref.value)
-                    w.ref_slots.append(signal_index[ref.target])
+                    w.ref_slots.append(index[ref.target])
                     if ref.kind != "constant":       # constants are written once, below
-                        w.ref_timed.append((ref.value, signal_index[ref.target]))
-            lo, hi = blocks[inst.name]
+                        w.ref_timed.append((ref.value, index[ref.target]))
+            lo, hi = self.blocks[inst.name]
             w.out_refs = [fi.variable(name.split(".", 1)[1]).valueReference
-                          for name in layout[lo:hi]]
+                          for name in self.layout[lo:hi]]
             w.out_slots = list(range(lo, hi))
+            w.out_discrete = [(index[n], n.split(".", 1)[1]) for n in self.discrete[inst.name]]
+            if stop_flag.requested:
+                raise _Interrupted
 
-        # Initialise in the scenario's init order; each FMU sees the outputs of those before it.
-        by_name = {w.inst.name: w for w in wired}
+    def initialise(self, params: dict, stop: float) -> None:
+        """In the scenario's init order; each FMU sees the outputs of those before it."""
+        sc, signals = self.resolved.scenario, self.signals
         for name in sc.init_order or [i.name for i in sc.instances]:
-            w = by_name[name]
+            w = self.by_name[name]
             _feed(w, signals, 0.0)
             w.inst.initialize(0.0, {**params[name], **_input_values(w, signals, 0.0)}, stop)
             _read(w, signals)
-        for w in wired:  # every input now sees every initial output
+        for w in self.wired:  # every input now sees every initial output
             _feed(w, signals, 0.0)
 
-        recorder = CsvRecorder(case_dir / "results.csv", ["time", *resolved.recorded])
-        recorder.write_row(0.0, row_of(signals))
-        events = list(sc.events)
-        pending = 0
-        report_every = max(1, n_ticks // 200)
-        event_margin = _TICK_TOLERANCE * base
-        next_event = events[0].time if events else math.inf
-        plan = [_plan(w, blocks[w.inst.name]) for w in wired]
-        write_row = recorder.write_row
-        for k in range(n_ticks):
-            t = k * base
-            if next_event <= t + event_margin:
-                while pending < len(events) and events[pending].time <= t + event_margin:
-                    ev = events[pending]
-                    inst_name, var = ev.target.split(".", 1)
-                    for scalar, v in expand_value(parameter_names(ev.target), ev.value, "event"):
-                        by_name[inst_name].inst.set(scalar.split(".", 1)[1], v)
-                    pending += 1
-                next_event = events[pending].time if pending < len(events) else math.inf
-            for every, h, timed, put, gather, step, get, lo, hi in plan:
-                if every == 1 or k % every == 0:
-                    for f, slot in timed:
-                        signals[slot] = f(t)
-                    if put is not None:
-                        put(gather(signals))
-                    step(t, h)
-                    if get is not None:
-                        signals[lo:hi] = get()
-            if (k + 1) % record_every == 0:
-                rows_time = (k + 1) * base
-                write_row(rows_time, row_of(signals))
-            if progress and k % report_every == 0:
-                progress((k + 1) / n_ticks)
-        if progress:
-            progress(1.0)
-    except FmuError as exc:
-        status, message = "failed", str(exc)
-    except KeyboardInterrupt:
-        status, message = "failed", "interrupted by the user"
-    except BaseException as exc:   # a bug or a bad value: run.json must not say "completed"
-        status, message = "failed", f"{type(exc).__name__}: {exc}"
-        raise
-    finally:
-        if recorder:
-            recorder.close()
-        for w in wired:
+    def close(self) -> None:
+        for w in self.wired:
             w.inst.close()
-        meta.update(status=status, message=message, end_time=rows_time,
-                    rows=recorder.rows if recorder else 0,
-                    wall_time=wallclock.perf_counter() - started)
-        write_json(case_dir / "run.json", meta)
+
+
+def preflight(resolved: Resolved, case_name: str, fmu_files: dict[str, Path],
+              overrides: dict | None = None, stop_time: float | None = None,
+              instance_factory: Callable | None = None, seed: int | None = None) -> None:
+    """Instantiate and initialise a case's FMUs, then free them, writing nothing: the FMUs'
+    own checks of their parameters (`FmuError`) before any run starts."""
+    stop = stop_time if stop_time is not None else resolved.scenario.stop_time
+    params = case_parameters(resolved, case_name, overrides, seed)
+    system = _System(resolved)
+    try:
+        with deferred_interrupt() as stop_flag:
+            system.instantiate(instance_factory or _fmu_factory(fmu_files), fmu_files, stop_flag)
+            system.initialise(params, stop)
+    except _Interrupted:
+        raise KeyboardInterrupt from None
+    finally:
+        system.close()
+
+
+def run_case(resolved: Resolved, case_name: str, fmu_files: dict[str, Path], out_dir: Path,
+             parameter_names: Callable[[str], list[str]] | None = None,
+             overrides: dict | None = None, stop_time: float | None = None,
+             progress: Callable[[float], None] | None = None,
+             instance_factory: Callable | None = None, seed: int | None = None) -> RunOutcome:
+    """Run one case of a checked scenario into `out_dir/<case>/`.
+
+    `fmu_files` maps instance name to .fmu. `instance_factory(instance, path)` makes the object
+    an instance is stepped through: by default an `FmuInstance` of the .fmu;
+    `cosim.direct.direct_factory()` runs the same slave classes in this process without FMI.
+    `seed` replaces the scenario's seed. `parameter_names` is accepted for older callers and
+    unused (names expand through `resolved`).
+
+    The case folder's `results.csv` and `run.json` of an older run are removed first, so the two
+    always describe the same run; `run.json` ends as "completed", "failed" or "interrupted"
+    (Ctrl-C, between ticks only), with `end_time` the time of the last row written.
+    """
+    sc = resolved.scenario
+    case = sc.case(case_name)
+    stop = stop_time if stop_time is not None else sc.stop_time
+    params = case_parameters(resolved, case.name, overrides, seed)   # may raise: nothing written
+    system = _System(resolved)
+    n_ticks = ticks_of(stop, system.base, "stop_time")
+    record_every = ticks_of(sc.record_step, system.base, "record.step") if sc.record_step else 1
+    time_of = tick_clock(system.base)
+
+    case_dir = Path(out_dir) / case.name
+    case_dir.mkdir(parents=True, exist_ok=True)
+    run_folder.clear(case_dir, run_folder.CASE_FILES)
+    started = wallclock.perf_counter()
+    meta = {"scenario": sc.name, "scenario_file": str(sc.path), "case": case.name,
+            "description": case.description, "seed": sc.seed if seed is None else seed,
+            "stop_time": stop, "versions": versions(),
+            "fmus": {k: str(v) for k, v in fmu_files.items()}, "status": "running",
+            "parameters": params}
+    write_json(case_dir / "run.json", meta)
+
+    recorder = None
+    status, message = "completed", ""
+    with deferred_interrupt() as stop_flag:
+        try:
+            system.instantiate(instance_factory or _fmu_factory(fmu_files), fmu_files, stop_flag)
+            system.initialise(params, stop)
+            signals, row_of, by_name = system.signals, system.row_of, system.by_name
+            recorder = CsvRecorder(case_dir / "results.csv", ["time", *resolved.recorded])
+            recorder.write_row(0.0, row_of(signals))
+            events = list(sc.events)
+            pending = 0
+            report_every = max(1, n_ticks // 200)
+            event_margin = _TICK_TOLERANCE * system.base
+            next_event = events[0].time if events else math.inf
+            plan = [_plan(w, system.blocks[w.inst.name]) for w in system.wired]
+            write_row = recorder.write_row
+            for k in range(n_ticks):
+                if stop_flag.requested:
+                    raise _Interrupted
+                t = time_of(k)
+                if next_event <= t + event_margin:
+                    while pending < len(events) and events[pending].time <= t + event_margin:
+                        ev = events[pending]
+                        inst_name = ev.target.split(".", 1)[0]
+                        for scalar, v in expand_value(resolved.expand(ev.target), ev.value,
+                                                      "event"):
+                            by_name[inst_name].inst.set(scalar.split(".", 1)[1], v)
+                        pending += 1
+                    next_event = events[pending].time if pending < len(events) else math.inf
+                for every, h, timed, put, gather, step, get, lo, hi, read_discrete in plan:
+                    if every == 1 or k % every == 0:
+                        for f, slot in timed:
+                            signals[slot] = f(t)
+                        if put is not None:
+                            put(gather(signals))
+                        step(t, h)
+                        if get is not None:
+                            signals[lo:hi] = get()
+                        if read_discrete is not None:
+                            read_discrete(signals)
+                if (k + 1) % record_every == 0:
+                    write_row(time_of(k + 1), row_of(signals))
+                if progress and k % report_every == 0:
+                    progress((k + 1) / n_ticks)
+            if progress:
+                progress(1.0)
+        except FmuError as exc:
+            status, message = "failed", str(exc)
+        except (_Interrupted, KeyboardInterrupt):
+            status, message = "interrupted", "interrupted by the user (Ctrl-C)"
+        except BaseException as exc:   # a bug or a bad value: run.json must not say "completed"
+            status, message = "failed", f"{type(exc).__name__}: {exc}"
+            raise
+        finally:
+            stop_flag.shielded = True         # the record below is written whatever comes
+            if recorder:
+                recorder.close()
+            system.close()
+            rows_time = recorder.last_time if recorder and recorder.rows else 0.0
+            meta.update(status=status, message=message, end_time=rows_time,
+                        rows=recorder.rows if recorder else 0,
+                        wall_time=wallclock.perf_counter() - started)
+            write_json(case_dir / "run.json", meta)
+            stop_flag.shielded = False
     return RunOutcome(case.name, status, message, rows_time, meta["wall_time"], meta["rows"],
                       case_dir)
 
@@ -251,11 +339,14 @@ def _plan(w: _Wired, block: tuple[int, int]) -> tuple:
     pairs = sorted(zip(w.in_refs + w.ref_refs, w.in_sources + w.ref_slots))
     put, step, get = w.inst.bind([r for r, _ in pairs], w.out_refs)
     gather = _picker([s for _, s in pairs]) if pairs else None
-    return (w.every, w.step, tuple(w.ref_timed), put, gather, step, get, *block)
+    read_discrete = None
+    if w.out_discrete:
+        inst, outs = w.inst, tuple(w.out_discrete)
 
-
-def _variable_names(resolved: Resolved, instance: str) -> set[str]:
-    return set(resolved.variables.get(instance, ()))
+        def read_discrete(signals: list) -> None:
+            for slot, name in outs:
+                signals[slot] = float(inst.get(name))
+    return (w.every, w.step, tuple(w.ref_timed), put, gather, step, get, *block, read_discrete)
 
 
 def _input_values(w: _Wired, signals: list, t: float) -> dict:
@@ -282,6 +373,8 @@ def _read(w: _Wired, signals: list) -> None:
     if w.out_refs:
         for slot, value in zip(w.out_slots, w.inst.get_reals(w.out_refs)):
             signals[slot] = value
+    for slot, name in w.out_discrete:
+        signals[slot] = float(w.inst.get(name))
 
 
 def terminal_progress(label: str) -> Callable[[float], None] | None:

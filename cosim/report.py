@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from cosim import analysis  # noqa: E402
-from cosim.results import Results, write_json  # noqa: E402
+
 
 _AXIS_LABELS = ("roll", "pitch", "yaw")
 
@@ -32,7 +32,7 @@ def plot_attitude(sc_name, loaded, cfg, out: Path) -> Path:
             ax.plot(res.time, np.degrees(res.vector(cfg["attitude"])[:, i]), lw=1.0, label=case)
         ax.set_ylabel(f"{_AXIS_LABELS[i]} [deg]")
         ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=8)
+        ax.legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("time [s]")
     return _save(fig, out / "attitude.png")
 
@@ -46,15 +46,24 @@ def _plot_cases(title: str, series: dict, ylabels, path: Path) -> Path:
     for ax, label in zip(axes, ylabels):
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=8)
+        ax.legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("time [s]")
     return _save(fig, path)
 
 
 def plot_tracking_error(sc_name, loaded, cfg, out: Path) -> Path:
-    series = {c: (r.time, np.degrees(analysis.tracking_error(r, cfg))) for c, r in loaded.items()}
-    return _plot_cases(f"{sc_name}: tracking error", series,
-                       [f"{a} error [deg]" for a in _AXIS_LABELS], out / "tracking_error.png")
+    """Attitude minus reference, with the `hold_after_step` s after each reference step left
+    out (blank): a +-40 deg step response would otherwise hide the disturbance rejection."""
+    series = {}
+    for case, res in loaded.items():
+        err = np.degrees(analysis.tracking_error(res, cfg))
+        err[~analysis.holding(res, cfg, count_start=False)] = np.nan
+        series[case] = (res.time, err)
+    title = f"{sc_name}: tracking error"
+    if any(np.isnan(e).any() for _, e in series.values()):
+        title += f" (blank: {cfg['hold_after_step']:g} s after each reference step)"
+    return _plot_cases(title, series, [f"{a} error [deg]" for a in _AXIS_LABELS],
+                       out / "tracking_error.png")
 
 
 def plot_observer_error(sc_name, loaded, cfg, out: Path) -> Path | None:
@@ -73,6 +82,8 @@ def plot_wind(sc_name, loaded, cfg, out: Path) -> Path | None:
     if f"{cfg['wind']}[1]" not in res:
         return None
     wind = res.vector(cfg["wind"])
+    if not np.any(wind):
+        return None               # a scenario without wind: no plot of zeros
     fig, axes = _figure(f"{sc_name}: wind, earth frame (Fig. 10)")
     for i, ax in enumerate(axes):
         ax.plot(res.time, wind[:, i], lw=0.8)
@@ -88,30 +99,14 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def metrics_table(metrics: list[analysis.CaseMetrics]) -> str:
-    """A fixed-width text table: one row per case, one column per metric."""
-    if not metrics:
-        return ""
-    keys = list(dict.fromkeys(k for m in metrics for k in m.values))
-    lines = [f"{'metric':34s}" + "".join(f"{m.case:>14s}" for m in metrics)]
-    for k in keys:
-        cells = "".join(f"{m.values.get(k, float('nan')):14.4g}" for m in metrics)
-        lines.append(f"{k:34s}{cells}")
-    return "\n".join(lines)
-
-
-def write_report(sc, out_dir: Path, outcomes, log=print) -> dict:
+def write_plots(sc, out_dir: Path, loaded: dict) -> list[Path]:
+    """The plots of a scenario's cases (`loaded`: case -> Results) into `out_dir`."""
     cfg = analysis.settings(sc.analysis)
-    loaded = {o.case: Results(o.case_dir) for o in outcomes}
-    metrics = [analysis.case_metrics(c, r, sc.analysis) for c, r in loaded.items()]
-    plots = [p for p in (plot_attitude(sc.name, loaded, cfg, out_dir),
-                         plot_tracking_error(sc.name, loaded, cfg, out_dir),
-                         plot_observer_error(sc.name, loaded, cfg, out_dir),
-                         plot_wind(sc.name, loaded, cfg, out_dir)) if p is not None]
-    summary = {"scenario": sc.name, "cases": {m.case: m.values for m in metrics},
-               "status": {o.case: o.status for o in outcomes},
-               "plots": [str(p) for p in plots]}
-    write_json(out_dir / "summary.json", summary)
-    log(metrics_table(metrics))
-    log(f"plots: {', '.join(p.name for p in plots)} in {out_dir}")
-    return summary
+    first = next(iter(loaded.values()))
+    plots = []
+    if f"{cfg['attitude']}[1]" in first and f"{cfg['reference']}[1]" in first:
+        plots += [plot_attitude(sc.name, loaded, cfg, out_dir),
+                  plot_tracking_error(sc.name, loaded, cfg, out_dir)]
+    plots += [plot_observer_error(sc.name, loaded, cfg, out_dir),
+              plot_wind(sc.name, loaded, cfg, out_dir)]
+    return [p for p in plots if p is not None]

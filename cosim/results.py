@@ -2,8 +2,11 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
+import mmap
+import os
 import platform
 from importlib import metadata
 from pathlib import Path
@@ -24,43 +27,51 @@ def csv_line(row) -> bytes:
 
 
 class CsvRecorder:
-    """Streams rows to `results.csv`: written and flushed every `flush_every` rows, and on close.
+    """Streams rows to `results.csv` through a shared memory map of the file.
 
     Floats are written exactly (`csv_line`), so a rerun with the same seed can be compared bit
-    for bit. Rows wait as bytes in a short list and go to the file in one write per
-    `flush_every` rows; memory does not grow with the run.
+    for bit. Each row is copied into the map as it is made: the kernel's page cache holds it
+    from then on, so even a process killed by a crashing FMU leaves every row it made on disk
+    (no system call per row, no buffer to lose). The file is grown in doubling chunks and cut
+    to its length on `close`; a file whose writer died ends in zero bytes after its last row
+    (`cosim.isolate` cuts it).
     """
 
-    def __init__(self, path: Path, columns: list[str], flush_every: int = 200):
+    _FIRST_CHUNK = 1 << 20
+
+    def __init__(self, path: Path, columns: list[str]):
         self.path = path
         self.columns = columns
-        self._file = open(path, "wb")
-        self._file.write((",".join(columns) + "\n").encode())
-        self._lines: list[bytes] = []
-        self._flush_every = flush_every
-        self.rows = 0
+        self._fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_TRUNC, 0o644)
+        self._size = self._FIRST_CHUNK
+        os.ftruncate(self._fd, self._size)
+        self._map = mmap.mmap(self._fd, self._size)
+        self._pos = 0
+        self.rows = -1              # the header is not a row
+        self.last_time = math.nan   # time of the last row written
+        self._add((",".join(columns) + "\n").encode())
 
     def write_row(self, time: float, values) -> None:
         """One row: `time`, then `values` (a sequence of floats in column order)."""
         self._add(csv_line([time, *values]))
+        self.last_time = time
 
     def _add(self, line: bytes) -> None:
-        lines = self._lines
-        lines.append(line)
+        end = self._pos + len(line)
+        if end > self._size:
+            while end > self._size:
+                self._size *= 2
+            self._map.resize(self._size)     # grows the file too
+        self._map[self._pos:end] = line
+        self._pos = end
         self.rows += 1
-        if len(lines) >= self._flush_every:
-            self.flush()
-
-    def flush(self) -> None:
-        if self._lines:
-            self._file.write(b"".join(self._lines))
-            self._lines.clear()
-        self._file.flush()
 
     def close(self) -> None:
-        if not self._file.closed:
-            self.flush()
-            self._file.close()
+        if self._map is not None:
+            self._map.close()
+            self._map = None
+            os.ftruncate(self._fd, self._pos)
+            os.close(self._fd)
 
 
 def versions() -> dict[str, str]:
@@ -74,8 +85,12 @@ def versions() -> dict[str, str]:
 
 
 def write_json(path: Path, data: dict) -> None:
-    """Strict JSON: a NaN or infinite metric (e.g. an empty window) is written as null."""
-    path.write_text(json.dumps(_strict(data), indent=2, default=str, allow_nan=False) + "\n")
+    """Strict JSON (a NaN or infinite metric, e.g. of an empty window, is written as null),
+    replaced atomically: a reader sees the old file or the new one, never half of one."""
+    text = json.dumps(_strict(data), indent=2, default=str, allow_nan=False) + "\n"
+    partial = path.with_name(f".{path.name}.{os.getpid()}.part")
+    partial.write_text(text)
+    os.replace(partial, path)
 
 
 def _strict(x):
@@ -93,14 +108,20 @@ class Results:
 
     def __init__(self, case_dir: Path):
         self.case_dir = Path(case_dir)
-        with open(self.case_dir / "results.csv", newline="") as f:
-            reader = csv.reader(f)
-            header = next(reader)
-            rows = [r for r in reader if len(r) == len(header)]
+        # a writer that died leaves zero bytes after its last row (CsvRecorder)
+        text = (self.case_dir / "results.csv").read_text().rstrip("\0")
+        reader = csv.reader(io.StringIO(text, newline=""))
+        header = next(reader)
+        rows = [r for r in reader if len(r) == len(header)]
         data = np.array(rows, dtype=float).reshape(len(rows), len(header))
         self.columns = {name: data[:, i] for i, name in enumerate(header)}
-        run_json = self.case_dir / "run.json"
-        self.run = json.loads(run_json.read_text()) if run_json.exists() else {}
+        self.run = self.read_run(self.case_dir)
+
+    @staticmethod
+    def read_run(case_dir: Path) -> dict:
+        """A case's run.json ({} where there is none)."""
+        path = Path(case_dir) / "run.json"
+        return json.loads(path.read_text()) if path.exists() else {}
 
     @property
     def time(self) -> np.ndarray:

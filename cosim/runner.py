@@ -1,4 +1,10 @@
-"""Run a scenario end to end: build what is stale, check, run each case, analyse, plot."""
+"""Run a scenario end to end: build what is stale, check, run each case, analyse, plot.
+
+Everything that can be checked is checked before anything is written: the scenario against the
+model descriptions (names, units, bounds), every case's parameters, and then each case's FMUs
+instantiated and initialised once ("preflight"), so that an FMU rejecting a parameter is an
+error at the door (exit 2), not a failed run beside older results.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -7,11 +13,18 @@ from typing import Callable
 
 from fmpy import read_model_description
 
+from cosim import run_folder
 from cosim import scenario as scenario_mod
-from cosim.build import DEFAULT_OUT, MODEL_NAMES, build_fmus
+from cosim.analysis import CaseMetrics, case_metrics, metrics_table
+from cosim.build import MODEL_NAMES, build_fmus
 from cosim.fmu_instance import FmuError
-from cosim.master import RunOutcome, run_case, terminal_progress
+from cosim.interrupt import deferred_interrupt
+from cosim.isolate import run_isolated
+from cosim.master import RunOutcome, case_parameters, preflight, run_case, terminal_progress
+from cosim.results import Results, write_json
 from cosim.scenario import Resolved, ScenarioError
+
+DEFAULT_RESULTS = Path("results")   # results/<scenario> in the current directory
 
 
 @dataclass
@@ -23,12 +36,15 @@ class RunOptions:
     cases: list[str] = field(default_factory=list)   # empty: all cases
     overrides: dict = field(default_factory=dict)    # "inst.var" -> value
     stop_time: float | None = None
-    fmu_dir: Path = DEFAULT_OUT
+    seed: int | None = None              # replaces the scenario's seed
+    fmu_dir: Path | None = None          # default: the per-user cache (build.default_fmu_dir)
     plots: bool = True
     progress: bool = True
+    preflight: bool = True
+    isolate: bool = False                # each case in a child process (cosim.isolate)
 
 
-def fmu_files_for(sc, fmu_dir: Path, log=None) -> dict[str, Path]:
+def fmu_files_for(sc, fmu_dir: Path | None, log=None) -> dict[str, Path]:
     """Instance -> .fmu: project model names are built (if stale) into `fmu_dir`; paths as given."""
     by_model = {m: n for n, m in MODEL_NAMES.items()}
     needed = sorted({by_model[i.fmu] for i in sc.instances if i.fmu in by_model})
@@ -50,7 +66,7 @@ def fmu_files_for(sc, fmu_dir: Path, log=None) -> dict[str, Path]:
     return files
 
 
-def prepare(sc, fmu_dir: Path, log=None, overrides: dict | None = None,
+def prepare(sc, fmu_dir: Path | None, log=None, overrides: dict | None = None,
             stop_time: float | None = None) -> tuple[Resolved, dict[str, Path]]:
     files = fmu_files_for(sc, fmu_dir, log)
     descriptions = {}
@@ -63,23 +79,71 @@ def prepare(sc, fmu_dir: Path, log=None, overrides: dict | None = None,
 
 
 def run(options: RunOptions, log: Callable[[str], None] = print) -> list[RunOutcome]:
+    """Run the cases; returns their outcomes (the first failed or interrupted one ends the list).
+
+    Raises `ScenarioError` / `FmuError` (nothing written) for what the checks find, `FolderBusy`
+    when another run holds the output folder, `KeyboardInterrupt` for a Ctrl-C before the first
+    case started."""
     sc = scenario_mod.load(options.scenario)
-    out_dir = Path(options.out_dir or Path("results") / sc.name)
-    resolved, files = prepare(sc, Path(options.fmu_dir), log, options.overrides,
-                              options.stop_time)
+    if options.seed is not None:
+        scenario_mod.check_seed(options.seed, len(sc.instances), "--seed")
+    out_dir = Path(options.out_dir or DEFAULT_RESULTS / sc.name)
+    resolved, files = prepare(sc, options.fmu_dir, log, options.overrides, options.stop_time)
     cases = [sc.case(c) for c in options.cases] if options.cases else sc.cases
-    outcomes = []
-    for case in cases:
-        progress = terminal_progress(f"{sc.name}/{case.name}") if options.progress else None
-        outcome = run_case(resolved, case.name, files, out_dir, resolved.expand,
-                           options.overrides, options.stop_time, progress)
-        log(f"{case.name}: {outcome.status}, {outcome.end_time:g} s simulated in "
-            f"{outcome.wall_time:.2f} s wall ({outcome.end_time / max(outcome.wall_time, 1e-9):.1f}x "
-            f"real time) -> {outcome.case_dir}")
-        outcomes.append(outcome)
-        if not outcome.ok:
-            break
-    if options.plots and any(o.rows > 1 for o in outcomes):
-        from cosim import report  # matplotlib only when plotting
-        report.write_report(sc, out_dir, [o for o in outcomes if o.rows > 1], log)
+    for case in cases:   # vector lengths and the like, for every case, before any runs
+        case_parameters(resolved, case.name, options.overrides, options.seed)
+    outcomes: list[RunOutcome] = []
+    with deferred_interrupt() as stop_flag:
+        if options.preflight:
+            for case in cases:
+                try:
+                    preflight(resolved, case.name, files, options.overrides, options.stop_time,
+                              seed=options.seed)
+                except FmuError as exc:
+                    raise FmuError(f"case {case.name}: {exc} (nothing was run or written)",
+                                   exc.instance, exc.status) from None
+        with run_folder.OutputLock(out_dir):
+            run_folder.clear(out_dir, run_folder.REPORT_FILES)
+            for case in cases:
+                progress = (terminal_progress(f"{sc.name}/{case.name}") if options.progress
+                            else None)
+
+                def one(case=case, progress=progress):
+                    return run_case(resolved, case.name, files, out_dir, None, options.overrides,
+                                    options.stop_time, progress, seed=options.seed)
+                outcome = run_isolated(out_dir / case.name, one) if options.isolate else one()
+                log(f"{case.name}: {outcome.status}, {outcome.end_time:g} s simulated in "
+                    f"{outcome.wall_time:.2f} s wall "
+                    f"({outcome.end_time / max(outcome.wall_time, 1e-9):.1f}x real time) "
+                    f"-> {outcome.case_dir}")
+                outcomes.append(outcome)
+                if not outcome.ok or stop_flag.requested:
+                    break
+            if stop_flag.requested or any(o.status == "interrupted" for o in outcomes):
+                return outcomes              # results flushed; no analysis, no plots
+            analysed = [o for o in outcomes if o.rows > 1]
+            loaded = {o.case: Results(o.case_dir) for o in analysed}
+            metrics = [case_metrics(c, r, sc.analysis) for c, r in loaded.items()]
+            write_summary(sc, out_dir, outcomes, metrics)
+            if metrics:
+                log(metrics_table(metrics))
+            if options.plots and loaded:
+                from cosim import report  # matplotlib only when plotting
+                plots = report.write_plots(sc, out_dir, loaded)
+                if plots:
+                    log(f"plots: {', '.join(p.name for p in plots)} in {out_dir}")
     return outcomes
+
+
+def write_summary(sc, out_dir: Path, outcomes: list[RunOutcome],
+                  metrics: list[CaseMetrics]) -> None:
+    """`summary.json` of this run's cases, and each case's metrics into its own run.json."""
+    by_case = {m.case: m.values for m in metrics}
+    for o in outcomes:
+        if o.case in by_case:
+            meta = Results.read_run(o.case_dir)
+            meta["metrics"] = by_case[o.case]
+            write_json(o.case_dir / "run.json", meta)
+    write_json(out_dir / "summary.json",
+               {"scenario": sc.name, "cases": by_case,
+                "status": {o.case: o.status for o in outcomes}})

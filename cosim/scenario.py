@@ -166,6 +166,14 @@ def _unknown_keys(path, table: dict, allowed: set, where: str) -> None:
                                 f"allowed: {', '.join(sorted(allowed))}")
 
 
+def check_seed(seed, n_instances: int, key: str) -> None:
+    """Each instance gets seed + 1000 k (master.case_parameters), which must stay a 32-bit FMI
+    Integer."""
+    seed_max = 2**31 - 1 - 1000 * n_instances
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= seed_max:
+        raise ScenarioError(f"{key} = {seed!r}; allowed: an integer from 0 to {seed_max}")
+
+
 def parse(data: dict, path: Path) -> Scenario:
     _unknown_keys(path, data, TOP_KEYS, "")
     stop_time = _number(path, "stop_time", _require(path, data, "stop_time", ""), positive=True)
@@ -220,11 +228,8 @@ def parse(data: dict, path: Path) -> Scenario:
     if record_step is not None:
         record_step = _number(path, "record.step", record_step, positive=True)
     seed = data.get("seed")
-    # each instance gets seed + 1000 k (master.py), which must stay a 32-bit FMI Integer
-    seed_max = 2**31 - 1 - 1000 * len(instances)
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)
-                             or not 0 <= seed <= seed_max):
-        raise ScenarioError(f"{path}: seed = {seed!r}; allowed: an integer from 0 to {seed_max}")
+    if seed is not None:
+        check_seed(seed, len(instances), f"{path}: seed")
     init_order = list(data.get("init_order", []))
     names = [i.name for i in instances]
     if init_order and sorted(init_order) != sorted(names):
@@ -238,12 +243,30 @@ def parse(data: dict, path: Path) -> Scenario:
 
 # -- checks against the model descriptions --------------------------------------------------------
 def _check_value(path, key: str, name: str, variable, value) -> None:
-    """A number for a Real, a whole number for an Integer (no silent truncation)."""
+    """A number for a Real, a whole number for an Integer (no silent truncation), within the
+    variable's min and max of its model description."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ScenarioError(f"{path}: {key}: {name} = {value!r}; allowed: a finite number")
     if variable.type == "Integer" and value != int(value):
         raise ScenarioError(f"{path}: {key}: {name} = {value!r}; allowed: a whole number "
                             "(Integer variable)")
+    problem = bound_problem(variable, value)
+    if problem:
+        raise ScenarioError(f"{path}: {key}: {name} = {value!r}; allowed: {problem}")
+
+
+def bound_problem(variable, value: float) -> str | None:
+    """`">= 0 kg.m2"`-style text of the bound `value` breaks (fmpy keeps min/max as text)."""
+    unit = f" {variable.unit}" if getattr(variable, "unit", None) else ""
+    lo, hi = getattr(variable, "min", None), getattr(variable, "max", None)
+    lo = float(lo) if lo not in (None, "") else None
+    hi = float(hi) if hi not in (None, "") else None
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        if lo is not None and hi is not None:
+            return f"{lo:g} to {hi:g}{unit} (model description min, max)"
+        return (f">= {lo:g}{unit} (model description min)" if lo is not None
+                else f"<= {hi:g}{unit} (model description max)")
+    return None
 
 def is_multiple(step: float, base: float, tolerance: float = 1e-9) -> bool:
     """True if `step` is a whole number (>= 1) of `base` steps, to a relative tolerance."""
@@ -330,9 +353,16 @@ def check(scenario: Scenario, descriptions: dict, overrides: dict | None = None,
             driven[d] = s
             connections.append((s, d))
 
+    referenced = {}
+    for ref in scenario.references:
+        names = expand(f"references.{ref.target}", ref.target)
+        if len(names) != 1:
+            raise ScenarioError(f"{path}: references.{ref.target}: name one scalar input")
+        referenced[names[0]] = ref
+
     def settable(key, name, allow_parameter=True, value=None):
         names = expand(key, name)
-        values = value if isinstance(value, list) else [value] * len(names)
+        values = value if isinstance(value, list) else [value]
         if value is not None and len(values) != len(names):
             raise ScenarioError(f"{path}: {key}: {len(values)} value(s) for {len(names)} "
                                 f"variable(s) ({', '.join(names)})")
@@ -347,6 +377,10 @@ def check(scenario: Scenario, descriptions: dict, overrides: dict | None = None,
             if v.causality == "input" and n in driven:
                 raise ScenarioError(f"{path}: {key}: input {n} is connected (from {driven[n]}); "
                                     "it cannot also be set")
+            if value is not None and n in referenced:
+                raise ScenarioError(f"{path}: {key}: input {n} follows the reference signal "
+                                    f"references.{referenced[n].target}; change the reference "
+                                    "(e.g. kind = \"constant\") instead")
         return names
 
     for inst in scenario.instances:
@@ -360,17 +394,16 @@ def check(scenario: Scenario, descriptions: dict, overrides: dict | None = None,
             settable(f"--set {name}", name, value=value)
         except ScenarioError as exc:   # a command-line problem: name the option, not the file
             raise ScenarioError(str(exc).replace(f"{path}: ", "", 1)) from None
-    referenced = set()
-    for ref in scenario.references:
-        names = settable(f"references.{ref.target}", ref.target, allow_parameter=False)
-        if len(names) != 1:
-            raise ScenarioError(f"{path}: references.{ref.target}: name one scalar input")
-        referenced.update(names)
+    for name, ref in referenced.items():
+        settable(f"references.{ref.target}", ref.target, allow_parameter=False)
+        for value in ref.extremes():
+            problem = bound_problem(var_of(name), value)
+            if problem:
+                raise ScenarioError(f"{path}: references.{ref.target}: reaches {value!r}; "
+                                    f"allowed: {problem} (angles in degrees take the _deg "
+                                    "suffix, e.g. amplitude_deg)")
     for ev in scenario.events:
-        for n in settable(f"events.{ev.target}", ev.target, allow_parameter=False, value=ev.value):
-            if n in referenced:
-                raise ScenarioError(f"{path}: events.{ev.target}: {n} follows a reference "
-                                    "signal; change the reference (e.g. kind = \"step\") instead")
+        settable(f"events.{ev.target}", ev.target, allow_parameter=False, value=ev.value)
         if not 0.0 <= ev.time <= scenario.stop_time:
             raise ScenarioError(f"{path}: events: time {ev.time} s is outside [0, "
                                 f"{scenario.stop_time}] s")

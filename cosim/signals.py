@@ -1,6 +1,7 @@
 """Reference signals that drive unconnected inputs: pure functions of time."""
 from __future__ import annotations
 
+import difflib
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -50,6 +51,15 @@ class Reference:
         if kind is None:
             raise ValueError(f"reference for {target} needs a 'kind' "
                              f"({', '.join(cls.KINDS)})")
+        if kind in cls.KINDS:   # a typo is named as written, before any missing setting
+            names = set(cls.KINDS[kind]) | set(cls.OPTIONAL.get(kind, {}))
+            allowed = names | {f"{n}_deg" for n in names}
+            for key in table:
+                if key not in allowed:
+                    close = difflib.get_close_matches(key, sorted(allowed), n=1, cutoff=0.6)
+                    hint = f" (did you mean {close[0]!r}?)" if close else ""
+                    raise ValueError(f"reference {kind!r} for {target}: unknown setting "
+                                     f"{key!r}{hint}; allowed: {', '.join(sorted(allowed))}")
         settings = {}
         for key, value in table.items():
             if key.endswith("_deg"):
@@ -61,6 +71,16 @@ class Reference:
     @cached_property
     def _s(self) -> dict[str, float]:
         return dict(self.settings)
+
+    def extremes(self) -> tuple[float, ...]:
+        """Every value the signal takes (its range is spanned by these)."""
+        s = self._s
+        if self.kind == "constant":
+            return (s["value"],)
+        if self.kind == "step":
+            return (s["initial"], s["final"])
+        offset = s.get("offset", 0.0)
+        return (offset, offset + s["amplitude"], offset - s["amplitude"])
 
     def value(self, t: float) -> float:
         s = self._s

@@ -242,7 +242,7 @@ def test_cli_rejects_bad_overrides_before_running(tmp_path, toy_fmu, args, messa
 
 
 @pytest.mark.parametrize("body, message", [
-    (FAILING + '[[events]]\ntime = 0.1\nset = {"a.u" = 2.0}\n', "a.u follows a reference signal"),
+    (FAILING + '[[events]]\ntime = 0.1\nset = {"a.u" = 2.0}\n', "input a.u follows the reference signal references.a.u"),
     (FAILING.replace("parameters = { fail_time = 0.3 }", "parameters = 3"),
      "fmus.a.parameters = 3; allowed: a table"),
     (FAILING.replace('variables = ["a.x"]', 'variables = "a.x"'), "record.variables = 'a.x'; allowed: a list"),

@@ -25,7 +25,7 @@ def test_non_finite_values_are_written_readably():
 
 
 def test_recorder_and_reader_agree(tmp_path):
-    rec = CsvRecorder(tmp_path / "results.csv", ["time", "a.x[1]", "a.x[2]"], flush_every=3)
+    rec = CsvRecorder(tmp_path / "results.csv", ["time", "a.x[1]", "a.x[2]"])
     for k in range(10):
         rec.write_row(k * 1e-3, (math.sin(k), 1.0 / (k + 1)))
     rec.close()

@@ -6,10 +6,12 @@ import math
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from fmpy import read_model_description
 
 from cosim import scenario as scenario_mod
+from cosim.results import Results
 from cosim.build import MODEL_NAMES
 from cosim.signals import Reference
 
@@ -74,6 +76,8 @@ def test_cli_runs_each_shipped_scenario(fmu_paths, tmp_path, name):
     assert set(summary["cases"]) == {"ftadrc", "adrc"}
     for png in ("attitude.png", "tracking_error.png", "observer_error.png"):
         assert (out / png).stat().st_size > 10_000
+    wind = Results(out / "ftadrc").vector("dryden_wind.wind_ned")
+    assert (out / "wind.png").exists() == bool(np.any(wind))   # no plot of zeros
 
 
 def test_integer_parameter_must_be_whole(fmu_paths):

@@ -1,6 +1,8 @@
 """Variable table of the ftadrc_controller FMU (DESIGN.md section 3 contract)."""
 from __future__ import annotations
 
+import math
+
 from fmus.common import airframe
 from fmus.common.interface import scalar, vector
 from fmus.ftadrc_controller.controller import FtadrcParams
@@ -20,7 +22,9 @@ VARIABLES = (
     # -- inputs
     *vector("rho_meas", 3, "input", "Measured attitude MRP, body (FRD) relative to earth (NED)"),
     *vector("omega_meas", 3, "input", "Measured body angular rate", "rad/s"),
-    *vector("euler_ref", 3, "input", "Attitude reference: roll, pitch, yaw (ZYX)", "rad"),
+    # bounded so that a reference in degrees given as radians is caught by the master's check
+    *vector("euler_ref", 3, "input", "Attitude reference: roll, pitch, yaw (ZYX)", "rad",
+            min=-math.pi, max=math.pi),
     *scalar("thrust_ref", "input", "Collective thrust reference F of Eq. 49 (default: hover)",
             "N", airframe.HOVER_THRUST, min=0.0),
     # -- outputs

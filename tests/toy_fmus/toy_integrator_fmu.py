@@ -17,6 +17,11 @@ class ToyIntegrator(TableSlave):
         self.put("t_out", 0.0)
 
     def advance(self, t, h):
+        if t >= self.get("crash_time"):
+            os.abort()                      # an FMU that takes its host process down
+        if t >= self.get("fatal_time"):     # not a ValueError: pythonfmu reports fmi2Fatal
+            raise RuntimeError(f"toy fatal error requested from fatal_time = "
+                               f"{self.get('fatal_time')} s")
         if t >= self.get("fail_time"):
             raise ValueError(f"toy failure requested from fail_time = {self.get('fail_time')} s")
         self.put("x", self.get("x") + self.get("gain") * self.get("u") * h)
