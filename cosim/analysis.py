@@ -1,8 +1,8 @@
 """Metrics of a run, computed from its `results.csv` (pure numpy; no plotting here).
 
-Observer truth (DESIGN.md section 3): with `rho_ddot` from the plant and the commanded `mu` of
+Observer truth (docs/signals.md#observer-truth): with `rho_ddot` from the plant and the commanded `mu` of
 the controller, the lumped disturbance is `Delta_mu = rho_ddot - mu` and the equivalent torque
-`Delta_tau = E_bar^-1 Delta_mu` (Eq. 26), `E_bar^-1 = 4 diag(I_nom) B^T / (1 + s)^2` (ERRATA M4).
+`Delta_tau = E_bar^-1 Delta_mu` (Eq. 26), `E_bar^-1 = 4 diag(I_nom) B^T / (1 + s)^2` (docs/deviations.md#m4).
 """
 from __future__ import annotations
 
@@ -46,7 +46,7 @@ def tracking_error(res: Results, cfg: dict) -> np.ndarray:
 
 
 def e_bar_inverse_apply(rho: np.ndarray, v: np.ndarray, inertia) -> np.ndarray:
-    """Row-wise `E_bar(rho)^-1 v` for (N, 3) arrays, closed form of ERRATA M4."""
+    """Row-wise `E_bar(rho)^-1 v` for (N, 3) arrays, closed form of docs/deviations.md#m4."""
     s = np.einsum("ij,ij->i", rho, rho)
     # B^T v = (1 - s) v - 2 rho x v + 2 rho (rho . v)
     bt_v = ((1.0 - s)[:, None] * v - 2.0 * np.cross(rho, v)

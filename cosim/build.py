@@ -1,6 +1,6 @@
 """Build the four FMUs from source with pythonfmu, then annotate their model descriptions.
 
-Each FMU bundles the whole `fmus` package as a pythonfmu project file (DESIGN.md section 1),
+Each FMU bundles the whole `fmus` package as a pythonfmu project file (docs/layout.md#bundling),
 so it needs nothing of this checkout at run time, only a Python with numpy. Because every FMU
 carries all of `fmus`, the digest that decides whether an FMU is stale covers the whole package
 plus this build code: a change anywhere in `fmus` rebuilds all four, nothing else rebuilds any.

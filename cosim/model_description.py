@@ -1,4 +1,4 @@
-"""Post-processing of the `modelDescription.xml` that pythonfmu writes (ERRATA F1).
+"""Post-processing of the `modelDescription.xml` that pythonfmu writes (docs/layout.md#f1).
 
 pythonfmu 0.7.0 writes neither units, bounds nor `InitialUnknowns`. The variable table of the
 FMU (its `interface.py`) is the single source of those; this module writes them into the XML.

@@ -23,7 +23,7 @@ class FakeResults:
 
 
 def test_e_bar_inverse_closed_form_matches_matrix_inverse():
-    """ERRATA M4: E^-1 = 4 diag(I) B^T / (1 + s)^2 with E = B(rho) diag(1/I) / 4 (Eq. 18)."""
+    """docs/deviations.md#m4: E^-1 = 4 diag(I) B^T / (1 + s)^2 with E = B(rho) diag(1/I) / 4 (Eq. 18)."""
     rng = np.random.default_rng(3)
     inertia = np.array([0.05, 0.05, 0.5])
     rho = rng.uniform(-1, 1, (20, 3)) * 0.57

@@ -1,4 +1,4 @@
-"""Pure-model tests of the Dryden wind source (fmus/dryden_wind/model.py), ERRATA D1-D5.
+"""Pure-model tests of the Dryden wind source (fmus/dryden_wind/model.py), docs/deviations.md D1-D5.
 
 References transcribed here independently of the model: MIL-F-8785C low-altitude scale lengths
 and intensities (D1), its one-sided spectra Phi(Omega) and the Dryden correlation functions

@@ -3,7 +3,7 @@
 Issue 2: `fmpy validate` finds no problem; each FMU loads in a fresh process with nothing of
 this checkout importable, initialises with valid outputs, steps and terminates, also when the
 FMUs are loaded one after another and each unzipped folder is deleted when freed (as libcosim
-does, DESIGN.md section 1); and each runs in a C host that dlopens its binary.
+does, docs/layout.md#bundling); and each runs in a C host that dlopens its binary.
 """
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ def test_fmpy_validate_finds_no_problem(fmu_paths, name):
 
 @pytest.mark.parametrize("name", FMU_NAMES)
 def test_model_description_has_units_bounds_descriptions(fmu_paths, name):
-    """ERRATA F1: units, UnitDefinitions, descriptions and InitialUnknowns are written."""
+    """docs/layout.md#f1: units, UnitDefinitions, descriptions and InitialUnknowns are written."""
     with zipfile.ZipFile(fmu_paths[name]) as z:
         root = ET.fromstring(z.read("modelDescription.xml"))
     assert root.get("modelName") == MODEL_NAMES[name]
@@ -161,7 +161,7 @@ def c_host(tmp_path_factory) -> Path:
 
 
 def host_environment() -> dict:
-    """ERRATA F5: preload the shared libpython and point the embedded interpreter at numpy."""
+    """docs/layout.md#f5: preload the shared libpython and point the embedded interpreter at numpy."""
     import os
     libpython = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
     site = sysconfig.get_paths()["purelib"]

@@ -47,7 +47,7 @@ def outputs(f):
 
 
 def test_interface_contract_and_validation(path):
-    """DESIGN.md contract names (plus mu for the observer truth); fmpy validate passes."""
+    """Contract names of docs/signals.md (plus mu for the observer truth); fmpy validate passes."""
     from fmpy.validation import validate_fmu
     assert validate_fmu(str(path)) == []
     names = {v.name for v in interface.VARIABLES}
@@ -61,7 +61,7 @@ def test_interface_contract_and_validation(path):
 
 
 def test_outputs_valid_after_initialisation(fmu):
-    """DESIGN principle 2: right after initialisation the outputs are the sample at t0 computed
+    """docs/layout.md#principles, item 2: right after initialisation the outputs are the sample at t0 computed
     from the initial inputs (hover duty 0.859 at level attitude and zero reference)."""
     fmu.init()
     assert fmu.get_vector("duty", 4) == pytest.approx([0.8594701922] * 4, abs=1e-9)
@@ -87,7 +87,7 @@ def _run(path, step, t_end=0.1, params=None):
 
 
 def test_samples_identical_for_importer_steps_0p25ms_and_5ms(path):
-    """DESIGN principle 1: every instant k * 1 ms is executed once, with the inputs present at
+    """docs/layout.md#principles, item 1: every instant k * 1 ms is executed once, with the inputs present at
     it, whatever the importer's step: the outputs at the common communication points (every
     5 ms) are bit-identical for steps of 0.25 ms and 5 ms, and equal to the model sampled
     directly; with 0.7 ms steps (no divisor of 1 ms) the count of executed instants is exact."""
@@ -139,7 +139,7 @@ def test_algorithm_parameter_selects_the_baseline(path):
 
 
 def test_nan_input_is_discarded_with_a_message_and_loses_nothing(path):
-    """DESIGN principle 3: a NaN input gives fmi2Discard with a log naming the variable; the state
+    """docs/layout.md#principles, item 3: a NaN input gives fmi2Discard with a log naming the variable; the state
     is unchanged, so after the input is fixed the run continues as if the bad step never was."""
     ref = open_fmu(path, "ref")
     bad = open_fmu(path, "bad")
@@ -168,7 +168,7 @@ def test_nan_input_is_discarded_with_a_message_and_loses_nothing(path):
                                           ({"L[3]": 1e8}, "L[3]"),
                                           ({"p1": 1.5}, "p1")])
 def test_invalid_parameters_fail_initialisation_with_a_message(path, params, name):
-    """DESIGN principle 3: the harness's bound check (algorithm <= 1) or the parameter record's
+    """docs/layout.md#principles, item 3: the harness's bound check (algorithm <= 1) or the parameter record's
     own validation names the parameter; the FMU then refuses to step (fmi2Discard)."""
     f = open_fmu(path, "badparam")
     try:

@@ -1,4 +1,4 @@
-"""Closed-loop tests of the default gains on the design plant (ERRATA E1-E3).
+"""Closed-loop tests of the default gains on the design plant (docs/deviations.md E1-E3).
 
 Plant: `fmus.ftadrc_controller.design_plant` (true inertia of Table 3, rotor speeds lagging their
 commands by `tau_a` with spin-up/-down limits from the motor of Eq. 9, gyroscopic and rotor
@@ -84,7 +84,7 @@ def test_disturbance_rejection_ftadrc_beats_adrc():
 @pytest.mark.parametrize("algorithm, tau_a", [(FTADRC, 0.065), (ADRC, 0.05)])
 def test_defaults_tolerate_slower_actuators(algorithm, tau_a):
     """Margin of the defaults: FTADRC stays well damped with twice the governor's lag (65 ms),
-    the baseline with 50 ms (ERRATA E2: Table 4 with a thin boundary layer and a fast TD loses
+    the baseline with 50 ms (docs/deviations.md#e2: Table 4 with a thin boundary layer and a fast TD loses
     the attitude even at 33 ms, see below)."""
     rec = run(algorithm, tau_a=tau_a, t_end=8.0)
     m = metrics(rec, 4.0, 8.0, 20.0, -20.0)
@@ -109,7 +109,7 @@ def test_actuator_model_option_extends_the_margin():
 
 
 def test_table4_with_thin_layer_and_fast_td_is_unstable():
-    """ERRATA E2: Table 4's gains with a boundary layer of L4's size ((h K k1)^2 ~ 2.5e-2 at
+    """docs/deviations.md#e2: Table 4's gains with a boundary layer of L4's size ((h K k1)^2 ~ 2.5e-2 at
     K = 2.27) and a fast TD (r = 10) lose the attitude with these motors."""
     ctrl = SampledController(FtadrcParams(sigma_bl=0.025, td_r=(10.0, 10.0, 10.0)))
     plant = DesignPlant(DesignPlantParams(tau_a=TAU_GOVERNOR))
@@ -136,7 +136,7 @@ def yaw_run(algorithm: int, target_deg: float = -170.0):
 
 @pytest.mark.parametrize("algorithm", [FTADRC, ADRC])
 def test_yaw_170_to_minus_170_turns_20_deg(algorithm):
-    """ERRATA T2: the vehicle turns +20 deg through 180 deg (the plant's MRP switches to its shadow
+    """docs/deviations.md#t2: the vehicle turns +20 deg through 180 deg (the plant's MRP switches to its shadow
     on the way), never the 340 deg long way, and settles at -170 deg."""
     rows = yaw_run(algorithm)
     turned, prev, lo, hi = 0.0, 170.0, 0.0, 0.0
@@ -150,14 +150,14 @@ def test_yaw_170_to_minus_170_turns_20_deg(algorithm):
 
 
 def test_observer_truth_is_continuous_across_the_branch_switch():
-    """DESIGN section 3: with `mu` on rho_meas's branch, the true disturbance torque
+    """docs/signals.md#observer-truth: with `mu` on rho_meas's branch, the true disturbance torque
     E_bar^-1 (rho_ddot - mu) computed from plant outputs does not jump when the plant's MRP
     switches branch (170 -> -160 deg: the crossing falls in the TD's constant-acceleration phase),
     and the FTESO's dtau_hat follows it once converged.
 
     (Elsewhere the truth can move fast, physically: a change of the commanded yaw torque
     reaches the frame about 4.8 times larger at first, through the rotors' reaction torque
-    J_r dOmega/dt, ERRATA M2, which the controller's model leaves in the disturbance; in the
+    J_r dOmega/dt, docs/deviations.md M2, which the controller's model leaves in the disturbance; in the
     170 -> -170 deg manoeuvre the TD's mid-course acceleration reversal happens at 180 deg.)"""
     rows = yaw_run(FTADRC, -160.0)
     rho_switch = [i for i in range(1, len(rows)) if abs(rows[i][1] - rows[i - 1][1]) > 180.0]

@@ -1,4 +1,4 @@
-"""Pure-model tests of the ftadrc_controller building blocks (paper Eq. 15-50, ERRATA).
+"""Pure-model tests of the ftadrc_controller building blocks (paper Eq. 15-50, docs/deviations.md).
 
 Each test asserts a number that a wrong implementation misses; the equation or erratum it checks
 is named in the docstring.
@@ -42,7 +42,7 @@ def _rho_dot_along(rho, omega, inertia, tau):
 
 
 def test_phi_bar_equals_finite_difference_of_the_dynamics():
-    """ERRATA M3: phi = L_f^2 h = d/dt (T(rho) omega) along the torque-free nominal flow; the fast
+    """docs/deviations.md#m3: phi = L_f^2 h = d/dt (T(rho) omega) along the torque-free nominal flow; the fast
     float path, the numpy reference and a central finite difference agree; and E_bar tau is the
     torque's share of rho_ddot (Eq. 20)."""
     eps = 1e-6
@@ -59,7 +59,7 @@ def test_phi_bar_equals_finite_difference_of_the_dynamics():
 
 
 def test_appendix_a2_row1_as_printed_is_wrong():
-    """ERRATA M3: Eq. A2 with its row 1 divided by 2 I_z (not 2 I_x) equals phi; as printed it
+    """docs/deviations.md#m3: Eq. A2 with its row 1 divided by 2 I_z (not 2 I_x) equals phi; as printed it
     differs by (I_x - I_y) w_x w_y (rho1 rho3 + rho2) (1/(2 I_x) - 1/(2 I_z))."""
     rho, omega = np.array([0.2, -0.3, 0.4]), np.array([1.5, -2.0, 0.7])
     ref = fl.phi_bar_np(rho, omega, I_ODD)
@@ -74,7 +74,7 @@ def test_appendix_a2_row1_as_printed_is_wrong():
 
 
 def test_e_bar_inverse_closed_form():
-    """ERRATA M4 / Eq. 18-19: E^-1 = 4 diag(I) B^T / (1 + s)^2 inverts E exactly, and
+    """docs/deviations.md#m4 / Eq. 18-19: E^-1 = 4 diag(I) B^T / (1 + s)^2 inverts E exactly, and
     det E = (1 + s)^3 / (64 I_x I_y I_z)."""
     for rho, omega in random_states():
         e = fl.e_matrix_np(rho, I_ODD)
@@ -86,7 +86,7 @@ def test_e_bar_inverse_closed_form():
 
 
 def test_shadow_jacobian_maps_rates_and_disturbances():
-    """ERRATA M5: d(rho^S)/dt = J rho_dot, T(rho^S) = J T(rho) (so E^S = J E), and hence
+    """docs/deviations.md#m5: d(rho^S)/dt = J rho_dot, T(rho^S) = J T(rho) (so E^S = J E), and hence
     E_bar^-1 Delta_mu is the same on both branches (Eq. 26 is branch independent)."""
     for rho, omega in random_states():
         rs = mrp.shadow(rho)
@@ -170,7 +170,7 @@ def test_allocation_scales_roll_pitch_beyond_authority_and_clips_collective():
 
 # -- tracking differentiator ----------------------------------------------------------------------
 def test_fhan_fast_equals_literal_formula():
-    """ERRATA T1: the branch-free `fhan` equals the sign/fsg formula (with sign(y))."""
+    """docs/deviations.md#t1: the branch-free `fhan` equals the sign/fsg formula (with sign(y))."""
     rng = random.Random(7)
     for _ in range(2000):
         x1, x2 = rng.uniform(-2, 2) * 10 ** rng.uniform(-6, 0), rng.uniform(-3, 3)
@@ -189,7 +189,7 @@ def _td_run(f, x1, x2, r, h0, h, n):
 
 
 def test_fhan_is_time_optimal_and_dropping_sign_y_diverges():
-    """ERRATA T1: the discrete TD with fhan reaches a step of size D with acceleration bound r in
+    """docs/deviations.md#t1: the discrete TD with fhan reaches a step of size D with acceleration bound r in
     about 2 sqrt(D/r) (bang-bang) without overshoot; the circulating variant without sign(y)
     (`a2 = a0 + (a1 - d)/2`) does not converge."""
     h = 1e-3
@@ -213,7 +213,7 @@ def test_fhan_is_time_optimal_and_dropping_sign_y_diverges():
 
 
 def test_td_turns_the_short_way_through_180_deg():
-    """ERRATA T2: from yaw 170 deg, a -170 deg command makes the TD turn +20 deg through 180 deg
+    """docs/deviations.md#t2: from yaw 170 deg, a -170 deg command makes the TD turn +20 deg through 180 deg
     (not -340 deg); its state passes |rho| = 1 continuously and returns to the short branch
     (one shadow switch) only once at rest."""
     td = MrpTrackingDifferentiator((1.0, 1.0, 0.5), 0.01, 1e-3)
@@ -276,7 +276,7 @@ def _observe(g, e1=0.0, e3=0.0, amp=5.0, w=20.0, h=1e-3, t_end=4.0, tol=0.5, swi
 
 
 def test_fteso_beta_is_hurwitz_and_continuous_at_delta():
-    """ERRATA O2/O3: beta = alpha (Levant's 2, 2.12, 1.1 for L' = delta^2 L) makes A of Eq. 30
+    """docs/deviations.md O2/O3: beta = alpha (Levant's 2, 2.12, 1.1 for L' = delta^2 L) makes A of Eq. 30
     Hurwitz (beta1 beta2 > beta3) and the injections continuous at |e| = delta."""
     l_bound, delta = 100.0, 2e-3
     lp = delta ** 2 * l_bound
@@ -296,7 +296,7 @@ def test_fteso_beta_is_hurwitz_and_continuous_at_delta():
 
 
 def test_fteso_converges_and_its_accuracy_is_the_chatter_floor():
-    """Theorem 1 / ERRATA O4: with |zeta| <= L the estimate of xi3 converges; sampled, its error
+    """Theorem 1 / docs/deviations.md#o4: with |zeta| <= L the estimate of xi3 converges; sampled, its error
     is then set by the small-error linear zone (a linear observer of pole modulus
     hpole_max / h, whose xi3 error for a ramp of slope L is 1.93 L / w_lin, 0.41 here) instead of
     the sign term's two-sample chatter (about 2.3 L h = 0.26 with an arbitrary bias)."""
@@ -349,7 +349,7 @@ def test_fteso_fixed_time_property():
 
 
 def test_fteso_switch_on_abs_error():
-    """ERRATA O1: switching on the signed error (Eq. 29 as printed) leaves negative errors on
+    """docs/deviations.md#o1: switching on the signed error (Eq. 29 as printed) leaves negative errors on
     Levant's slow branch; switching on |e| treats both signs alike."""
     g = _gains()
 
@@ -368,7 +368,7 @@ def test_fteso_switch_on_abs_error():
 
 
 def test_fteso_growth_cap_keeps_sampling_stable():
-    """ERRATA O4: without the cap on |e/delta|^eps the sampled uniform branch diverges (overflows)
+    """docs/deviations.md#o4: without the cap on |e/delta|^eps the sampled uniform branch diverges (overflows)
     from a large error; with it (h * pole <= 0.5) it converges, after a large but finite peak."""
     assert _observe(_gains(), e1=50.0)[0] < 1.0
     assert _observe(_gains(cap=1e9), e1=50.0)[0] == math.inf
@@ -379,7 +379,7 @@ def test_fteso_rejects_a_too_fast_design():
         FtesoAxisGains.design(1e6, 1e-4, 0.5, 1e-3)
 
 
-# -- conventional ADRC (ERRATA B1) -----------------------------------------------------------------
+# -- conventional ADRC (docs/deviations.md#b1) ----------------------------------------------------
 def test_nlsef_is_a_pd_near_the_origin():
     """B1: u0 = -fhan(v1 - z1, c (v2 - z2), r1, h1) is, inside fhan's linear zone, the PD
     -(e1 + 2 c h1 e2) / h1^2, i.e. kp = 1/h1^2, kd = 2 c / h1 (the defaults: kp = 40, kd = 19
@@ -399,9 +399,9 @@ def test_nlsef_is_a_pd_near_the_origin():
     assert big == pytest.approx(p.adrc_r1)
 
 
-# -- HOSM law (ERRATA L1-L5) ---------------------------------------------------------------------
+# -- HOSM law (docs/deviations.md L1-L5) ----------------------------------------------------------
 def test_fixed_time_bound_of_l5():
-    """ERRATA L5: for Table 4 (k1 = 70, k2 = 10, p = 1/2) the exact bound pi/(2 p sqrt(k1 k2))
+    """docs/deviations.md#l5: for Table 4 (k1 = 70, k2 = 10, p = 1/2) the exact bound pi/(2 p sqrt(k1 k2))
     = 0.1187 s is about half of Eq. 45 + 47's 1/(k1 p1) + 1/(k2 p2) = 0.2286 s."""
     assert hosm_law.fixed_time_bound(70, 10, 0.5) == pytest.approx(0.118741, abs=1e-6)
     assert hosm_law.paper_time_bound(70, 10, 0.5, 0.5) == pytest.approx(0.228571, abs=1e-6)
@@ -412,7 +412,7 @@ def test_fixed_time_bound_of_l5():
 def test_closed_loop_on_eq25_reaches_sigma_zero_in_the_l5_time(sigma0):
     """Eq. 25 plant xi1'' = mu + Delta_mu with the law of Eq. 39 + L1 (exact xi3_hat), sampled at
     1e-5 s with a boundary layer sized by L4: ||sigma|| falls from sigma0 to 1e-4 in the time of
-    ERRATA L5's formula (within 1 %), below the fixed-time bound, with sigma's direction kept
+    the formula of docs/deviations.md#l5 (within 1 %), below the fixed-time bound, with sigma's direction kept
     (Theorem 2)."""
     h, k1, k2, p = 1e-5, 70.0, 10.0, 0.5
     c = (5.0, 5.0, 30.0)
@@ -439,7 +439,7 @@ def test_closed_loop_on_eq25_reaches_sigma_zero_in_the_l5_time(sigma0):
 
 
 def test_hosm_law_at_sigma_zero_is_finite():
-    """ERRATA L3: sigma = 0 gives a zero k1 term, not 0 * inf = nan (even without a layer)."""
+    """docs/deviations.md#l3: sigma = 0 gives a zero k1 term, not 0 * inf = nan (even without a layer)."""
     mu, sig, n = hosm_law.hosm_mu((0.0,) * 3, (0.0,) * 3, (0.1, 0.0, 0.0), (0.0,) * 3,
                                   (5.0, 5.0, 30.0), 70.0, 10.0, 0.5, 0.5, 0.0)
     assert n == 0.0 and mu == (0.1, 0.0, 0.0)
@@ -448,7 +448,7 @@ def test_hosm_law_at_sigma_zero_is_finite():
 # -- sampling and parameters ----------------------------------------------------------------------
 @pytest.mark.parametrize("step", [0.25e-3, 1e-3, 0.7e-3, 5e-3])
 def test_instants_before_executes_each_instant_once(step):
-    """DESIGN principle 1: with importer-accumulated times, doSteps [t, t+h) execute the instants
+    """docs/layout.md#principles, item 1: with importer-accumulated times, doSteps [t, t+h) execute the instants
     k * 1 ms, each exactly once and inside the step that contains it."""
     period, t, done = 1e-3, 0.0, 0
     executed = []
@@ -475,7 +475,7 @@ def test_invalid_parameters_are_named(kw, name):
 
 
 def test_controller_outputs_on_the_short_branch_give_branch_free_truth():
-    """DESIGN section 3: working on the shadow branch (yaw past 180 deg), the controller's `mu`
+    """docs/signals.md#observer-truth: working on the shadow branch (yaw past 180 deg), the controller's `mu`
     output is on rho_meas's branch, so E_bar(rho)^-1 (rho_ddot - mu) is the same torque as the
     observer's E_bar^-1 xi3 computed on the working branch."""
     ctrl = SampledController(FtadrcParams())

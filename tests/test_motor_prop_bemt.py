@@ -1,4 +1,4 @@
-"""motor_prop BEMT (paper Eq. 10-14, ERRATA P1-P4): calibration, solver convergence, envelope,
+"""motor_prop BEMT (paper Eq. 10-14, docs/deviations.md P1-P4): calibration, solver convergence, envelope,
 trends, tip loss, and the fast table against the exact solve."""
 from __future__ import annotations
 
@@ -52,7 +52,7 @@ def test_static_coefficients_are_the_measured_ones(blade):
 
 def test_calibration_round_trip(blade):
     """Eq. 14: bisection on C_la for static C_T, then on C_d for C_Q, reproduces the hard-coded
-    defaults. ERRATA P1: the paper's C_la = 23.91 overshoots C_T by about 10 %, and the C_d we get
+    defaults. docs/deviations.md#p1: the paper's C_la = 23.91 overshoots C_T by about 10 %, and the C_d we get
     (0.0380) is close to the paper's 0.0384, which says its Eq. 12 is what the paper computed."""
     cla, cd = bemt.calibrate(blade, airframe.CT_STATIC, airframe.CQ_STATIC)
     assert cla == pytest.approx(CLA, rel=1e-9)
@@ -64,7 +64,7 @@ def test_calibration_round_trip(blade):
 
 def test_newton_converges_quadratically(blade):
     """Newton on Eq. 10 (F held) from Eq. 11's value: at mu = 0 Eq. 11 is the root itself; in
-    edgewise flow the residual falls below 1e-7 of its start within 3 steps (ERRATA P3) and
+    edgewise flow the residual falls below 1e-7 of its start within 3 steps (docs/deviations.md#p3) and
     below 1e-13 within 5."""
     exact = bemt.solve_inflow_nested(blade, CLA, 0.0, 0.0, outer=1, newton=0)
     assert exact.residual < 1e-15
@@ -76,7 +76,7 @@ def test_newton_converges_quadratically(blade):
 
 def test_outer_iteration_converges_in_static_air(blade):
     """The paper's nested iteration in static air: 3 passes are within 2.5e-4 of the converged
-    C_T (ERRATA P3), and each pass shrinks the error by about 10x."""
+    C_T (docs/deviations.md#p3), and each pass shrinks the error by about 10x."""
     ct_ref, _ = bemt.coefficients(blade, CLA, CD, 0.0, 0.0)
     errs = [abs(float(bemt.coefficients(blade, CLA, CD, 0.0, 0.0, outer=n)[0]) / ct_ref - 1)
             for n in range(1, 7)]
@@ -104,7 +104,7 @@ def test_exact_solve_is_consistent_where_the_fixed_point_two_cycles(blade):
 
 def test_no_nan_and_prandtl_in_unit_interval_over_the_test_range(table, blade):
     """mu in [0, 0.5], lambda_c in [-0.1, 0.2], healthy and cut blades: finite lambda and C_T,
-    C_Q, 0 < F <= 1 (ERRATA P2), Eq. 10 solved to round-off."""
+    C_Q, 0 < F <= 1 (docs/deviations.md#p2), Eq. 10 solved to round-off."""
     lc, mu = np.meshgrid(np.linspace(-0.1, 0.2, 31), np.linspace(0.0, 0.5, 26), indexing="ij")
     for b in (blade, bemt.discretise(table, 2, 40, 0.3), bemt.discretise(table, 2, 7)):
         sol = bemt.solve_inflow(b, CLA, lc, mu)
@@ -116,7 +116,7 @@ def test_no_nan_and_prandtl_in_unit_interval_over_the_test_range(table, blade):
 
 
 def test_thrust_rises_with_mu_and_falls_with_lambda_c(blade):
-    """Trends of Eq. 10-12: at fixed lambda_c, C_T grows with edgewise flow mu (ERRATA P4:
+    """Trends of Eq. 10-12: at fixed lambda_c, C_T grows with edgewise flow mu (docs/deviations.md#p4:
     markedly, +40 % at mu = 0.1); at fixed mu it falls with the climb inflow lambda_c."""
     lc = np.linspace(-0.05, 0.1, 16)
     mu = np.linspace(0.0, 0.3, 16)

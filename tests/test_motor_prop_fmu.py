@@ -39,7 +39,7 @@ def outputs(f):
 
 
 def test_interface_names_and_validation(path):
-    """DESIGN.md contract names and the parameters of MotorPropParams one-to-one; the built FMU
+    """Contract names of docs/signals.md and the parameters of MotorPropParams one-to-one; the built FMU
     passes fmpy validate."""
     from fmpy.validation import validate_fmu
     assert validate_fmu(str(path)) == []
@@ -53,7 +53,7 @@ def test_interface_names_and_validation(path):
 
 
 def test_outputs_valid_after_initialisation(fmu):
-    """Outputs set in exitInitializationMode (DESIGN principle 2): the default start is hover,
+    """Outputs set in exitInitializationMode (docs/layout.md#principles, item 2): the default start is hover,
     four thrusts summing to m g = 78.48 N, motor torque balancing drag."""
     fmu.init()
     thrust = fmu.get_vector("thrust", 4)
@@ -69,7 +69,7 @@ def test_outputs_valid_after_initialisation(fmu):
 def test_static_coefficients_through_the_fmu(path, bemt_mode):
     """Static air, speed ESC, steady state at duty 0.7 and 0.95: T / (rho pi R^2 (Omega R)^2)
     = 1.36e-2 and Q / (rho pi R^3 (Omega R)^2) = 2.028e-3 (Section 2.3, Eq. 13) to 0.2 %
-    (measured 1e-12), independent of Omega (ERRATA P4)."""
+    (measured 1e-12), independent of Omega (docs/deviations.md#p4)."""
     f = open_fmu(path, f"static{bemt_mode}")
     try:
         f.init({"bemt_mode": bemt_mode})

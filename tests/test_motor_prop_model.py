@@ -1,4 +1,4 @@
-"""motor_prop model: motor Eq. 6-9, both ESC modes (ERRATA E1-E3), allocation Eq. 50, inflow
+"""motor_prop model: motor Eq. 6-9, both ESC modes (docs/deviations.md E1-E3), allocation Eq. 50, inflow
 frames and Eq. 51 attenuation, faults, sub-stepping, parameter validation."""
 from __future__ import annotations
 
@@ -85,7 +85,7 @@ def test_motor_equations_6_to_9():
 
 def test_voltage_mode_time_constant():
     """voltage ESC, duty 0.8 -> 0.81 from steady state: the speed rises as a first-order lag with
-    tau = J_r / (K_T/(R_M K_v) + 2 k_Q Omega) (ERRATA E1, the motor linearised about the mean
+    tau = J_r / (K_T/(R_M K_v) + 2 k_Q Omega) (docs/deviations.md E1, the motor linearised about the mean
     speed): 67.6 ms here; measured 63 % rise time within 0.5 %."""
     u0, u1 = 0.8 * 25.2, 0.81 * 25.2
     w0 = steady_voltage_mode_speed(P, u0)
@@ -130,7 +130,7 @@ def test_speed_mode_thrust_is_lambda_t_duty_squared():
 
 
 def test_voltage_mode_thrust_is_not_quadratic_in_duty():
-    """ERRATA E1: with the open-loop ESC the steady thrust goes as duty^1.67, not duty^2:
+    """docs/deviations.md#e1: with the open-loop ESC the steady thrust goes as duty^1.67, not duty^2:
     speed is affine in voltage (Eq. 9), so at duty 0.3 the thrust is 49 % above Eq. 50's
     lambda_T r^2 with lambda_T = T_max / r_max^2 (thrust at duty 1). The governor fixes it."""
     thrust = {}
@@ -237,7 +237,7 @@ def test_inflow_frames_and_signs():
 
 
 def test_rotor_starting_from_zero_speed_in_wind():
-    """Omega from 0 (ERRATA P2): no thrust, no NaN at rest in a 10 m/s wind; spin-up to the
+    """Omega from 0 (docs/deviations.md#p2): no thrust, no NaN at rest in a 10 m/s wind; spin-up to the
     commanded speed."""
     # the inflow arguments saturate at the BEMT envelope instead of dividing by zero
     assert model.inflow_ratios((3.0, 4.0, 1.0), 0.0, 0.2032) == (0.2, 0.5)

@@ -49,7 +49,7 @@ def test_paper_simulation_fteso_estimates_roll_and_pitch_disturbance_better(metr
     f, a = m["ftadrc"], m["adrc"]
     assert f["rms_obs_err_x_Nm_after"] < 0.5 * a["rms_obs_err_x_Nm_after"]   # 0.037 vs 0.103
     assert f["rms_obs_err_y_Nm_after"] < 0.6 * a["rms_obs_err_y_Nm_after"]   # 0.009 vs 0.021
-    # yaw: not better here (the FTESO's yaw channel is kept gentle, ERRATA E3): about equal
+    # yaw: not better here (the FTESO's yaw channel is kept gentle, docs/deviations.md#e3): about equal
     assert f["rms_obs_err_z_Nm_after"] == pytest.approx(a["rms_obs_err_z_Nm_after"], rel=0.25)
 
 

@@ -46,7 +46,7 @@ def outputs(f):
 
 
 def test_interface_names_and_validation(path):
-    """DESIGN.md contract names; the built FMU passes fmpy validate with no problem."""
+    """Contract names of docs/signals.md; the built FMU passes fmpy validate with no problem."""
     from fmpy.validation import validate_fmu
     assert validate_fmu(str(path)) == []
     names = {v.name for v in interface.VARIABLES}
@@ -58,7 +58,7 @@ def test_interface_names_and_validation(path):
 
 
 def test_outputs_valid_after_initialisation(fmu):
-    """Outputs are set in exitInitializationMode (DESIGN principle 2), from the initial inputs."""
+    """Outputs are set in exitInitializationMode (docs/layout.md#principles, item 2), from the initial inputs."""
     fmu.init({"initial_euler[1]": 0.2, "initial_euler[2]": -0.1, "initial_euler[3]": 2.5,
               "initial_omega[1]": 0.4, "tau_ext[1]": 0.5})
     rho = mrp.from_euler(0.2, -0.1, 2.5)

@@ -1,4 +1,4 @@
-"""Physics of the rigid_body model (paper Eq. 2-5, ERRATA M1-M3, M5), without FMI."""
+"""Physics of the rigid_body model (paper Eq. 2-5, docs/deviations.md M1-M3, M5), without FMI."""
 from __future__ import annotations
 
 import math
@@ -72,7 +72,7 @@ def test_float_mrp_helpers_match_common_mrp():
 
 # -- torques: geometry and signs ------------------------------------------------------------
 def test_thrust_and_motor_torque_signs():
-    """ERRATA A1: tau_x = (l/sqrt2)(-T1+T2+T3-T4), tau_y = (l/sqrt2)(T1+T2-T3-T4); the frame
+    """docs/deviations.md#a1: tau_x = (l/sqrt2)(-T1+T2+T3-T4), tau_y = (l/sqrt2)(T1+T2-T3-T4); the frame
     feels +spin_i Q_M,i about z_b (rotors 1, 3 CCW from above turn the frame nose right)."""
     m = RigidBodyModel()
     a = airframe.ARM_LENGTH / math.sqrt(2)
@@ -92,7 +92,7 @@ def test_thrust_and_motor_torque_signs():
 
 
 def test_gyroscopic_terms_match_eq3():
-    """Eq. 3 (ERRATA M2): +J_r Omega_r omega_y / I_x and -J_r Omega_r omega_x / I_y,
+    """Eq. 3 (docs/deviations.md#m2): +J_r Omega_r omega_y / I_x and -J_r Omega_r omega_x / I_y,
     Omega_r = Omega1 - Omega2 + Omega3 - Omega4 (Eq. 4)."""
     p = RigidBodyParams(initial_omega=(0.3, -0.7, 0.0))
     m = RigidBodyModel(p)
@@ -134,7 +134,7 @@ def test_torque_free_conserves_energy_and_momentum(inertia, rotor_speed):
 
 def test_rotor_spin_up_conserves_total_angular_momentum():
     """Motor torques are internal: with J_r dOmega_i/dt = Q_M,i (no drag) the total angular
-    momentum of frame + rotors, R^T (J omega - J_r Omega_r e_z), is constant (ERRATA M2: the
+    momentum of frame + rotors, R^T (J omega - J_r Omega_r e_z), is constant (docs/deviations.md#m2: the
     frame feels the electromagnetic torque; Eq. 3's gyroscopic signs). A sign error in either
     the reaction or the gyroscopic term leaves an O(1) drift. Rotor speeds are fed at each step's
     midpoint, so the residual is the O(h^2) input hold error."""
@@ -239,7 +239,7 @@ def test_eccentric_mass_torque_and_pendulum_period():
 
 # -- outputs --------------------------------------------------------------------------------
 def test_rho_ddot_matches_finite_difference_of_rho_dot():
-    """rho_ddot = (B_dot omega + B omega_dot) / 4 from the dynamics (ERRATA M3 form) equals the
+    """rho_ddot = (B_dot omega + B omega_dot) / 4 from the dynamics (the form of docs/deviations.md#m3) equals the
     central difference of rho_dot, with every torque active (asymmetric J with products of
     inertia, gyroscopic, eccentric, thrust, motor torques)."""
     p = RigidBodyParams(**ECCENTRIC, initial_euler=(0.3, -0.4, 0.8),

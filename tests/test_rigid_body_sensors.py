@@ -95,7 +95,7 @@ def test_measured_branch_is_short_near_the_switch():
 
 
 def test_model_plus_sensor_deterministic():
-    """Same params and seed: identical measured trajectories (DESIGN principle 4)."""
+    """Same params and seed: identical measured trajectories (docs/layout.md#principles, item 4)."""
     def trace():
         m = RigidBodyModel(RigidBodyParams(initial_omega=(0.3, 0.2, 0.1)))
         s = Sensor(SensorParams(attitude_noise_std=1e-3, rate_noise_std=1e-2, seed=9))

@@ -1,8 +1,8 @@
 """A clone of this repository stands alone (docs/README.md).
 
 - No tracked file points outside the repository: no path into a sibling `shared` folder, and no
-  mention of the team-internal errata or design notes. (The patterns are assembled from pieces
-  so that this file does not match itself.)
+  mention of the team-internal notes on the paper's typos or on the design. (The patterns are
+  assembled from pieces so that this file does not match itself.)
 - Every relative Markdown link in README.md and docs/*.md resolves to a tracked file, and to a
   heading or an explicit `<a id>` in it when the link names an anchor (anchors computed as
   GitHub renders headings).
@@ -21,7 +21,7 @@ _SKIP_DIRS = {".git", ".venv", "venv", "build", "results", "__pycache__", ".pyte
 
 _OUTSIDE = [
     ("a path into ../" + "shared", re.compile(re.escape("../" + "shared"))),
-    ("the team's errata notes", re.compile(r"\b" + "err" + r"ata\b", re.I)),
+    ("the team's notes on the paper's typos", re.compile(r"\b" + "err" + r"ata\b", re.I)),
     # the capitalised word, or the file name in any case (the word "design" in prose is fine)
     ("the team's design notes", re.compile(r"\b" + "DES" + r"IGN\b|(?i:\b" + "des" + r"ign\.md\b)")),
 ]

@@ -2,9 +2,9 @@
 
 Paper values: Table 3 (inertia, arm, mass, K_v, R_M), Table 2 / Section 2.3 (16" propeller,
 static C_T and C_Q). Values the paper does not give are physical estimates for an 8 kg
-quadrotor with 16" carbon propellers, marked "estimate" below (DESIGN.md section 3).
+quadrotor with 16" carbon propellers, marked "estimate" below (docs/deviations.md#choices).
 
-Geometry (DESIGN.md section 3): "X" frame, FRD body axes, rotor i at azimuth `ROTOR_AZIMUTH_DEG[i]`
+Geometry (docs/signals.md#airframe-motor-numbering-and-spin-directions): "X" frame, FRD body axes, rotor i at azimuth `ROTOR_AZIMUTH_DEG[i]`
 measured from +x_b towards +y_b; rotors 1 and 3 turn counter-clockwise seen from above
 (`ROTOR_SPIN = +1`), 2 and 4 clockwise (`-1`), so `Omega_r = Omega1 - Omega2 + Omega3 - Omega4`
 (Eq. 4).
@@ -60,7 +60,7 @@ def torque_constant(kv_rpm_per_V: float = KV_RPM_PER_V) -> float:
 
 def thrust_coefficient(ct: float = CT_STATIC, radius: float = ROTOR_RADIUS,
                        air_density: float = AIR_DENSITY) -> float:
-    """k_T of `T = k_T Omega^2` in static air (Eq. 13, ERRATA P4), N s^2."""
+    """k_T of `T = k_T Omega^2` in static air (Eq. 13, docs/deviations.md#p4), N s^2."""
     return ct * air_density * math.pi * radius ** 4
 
 

@@ -2,7 +2,7 @@
 
 HOW TO WRITE AN ADAPTER (`fmus/<name>/<name>_fmu.py`):
 
-    # first lines of the slave module, before any `fmus` import (DESIGN.md section 1):
+    # first lines of the slave module, before any `fmus` import (docs/layout.md#bundling):
     import os, sys
     for _n in [n for n, m in list(sys.modules.items()) if n.split(".")[0] == "fmus"
                and not os.path.exists(getattr(m, "__file__", None) or "")]:
@@ -29,7 +29,7 @@ HOW TO WRITE AN ADAPTER (`fmus/<name>/<name>_fmu.py`):
 Values live in one flat list `self.values`, indexed by value reference (= index in the table).
 `get(base)` returns a float (scalar) or list (vector), `put(base, v)` writes one.
 
-Errors (pythonfmu 0.7.0 can return only fmi2OK, fmi2Discard and fmi2Fatal, ERRATA F3):
+Errors (pythonfmu 0.7.0 can return only fmi2OK, fmi2Discard and fmi2Fatal, docs/layout.md#f3):
 - a non-finite input, or a `ValueError` raised by `advance`, is logged with FMU, variable, value
   and time at status error, and `doStep` returns fmi2Discard; the state is left as it was before
   the step, so nothing already computed is lost;

@@ -1,6 +1,6 @@
 """Modified Rodrigues parameters (MRPs): the attitude algebra shared by plant and controller.
 
-Conventions (DESIGN.md section 3, ERRATA M1, M4, M5): `rho = tan(phi/4) n` is the attitude of
+Conventions (docs/signals.md#frames-and-units; docs/deviations.md M1, M4, M5): `rho = tan(phi/4) n` is the attitude of
 the body frame (FRD) relative to the earth frame (NED). `dcm(rho)` is the paper's Eq. 2 and maps
 earth to body, `v_b = dcm(rho) @ v_e`. Kinematics: `rho_dot = B(rho) omega / 4` with
 `B(rho) = (1 - s) I + 2 [rho x] + 2 rho rho^T`, `s = |rho|^2`.
@@ -40,7 +40,7 @@ def rho_dot(rho: np.ndarray, omega: np.ndarray) -> np.ndarray:
 
 
 def b_matrix_dot(rho: np.ndarray, rho_dot_: np.ndarray) -> np.ndarray:
-    """Time derivative of `B(rho)` along `rho_dot` (used for `phi = L_f^2 h`, ERRATA M3)."""
+    """Time derivative of `B(rho)` along `rho_dot` (used for `phi = L_f^2 h`, docs/deviations.md#m3)."""
     return (-2.0 * float(rho @ rho_dot_) * _EYE3 + 2.0 * skew(rho_dot_)
             + 2.0 * (np.outer(rho_dot_, rho) + np.outer(rho, rho_dot_)))
 
@@ -51,7 +51,7 @@ def shadow(rho: np.ndarray) -> np.ndarray:
 
 
 def shadow_jacobian(rho: np.ndarray) -> np.ndarray:
-    """Jacobian of the shadow map at `rho` (ERRATA M5): `rho^S_dot = J rho_dot`."""
+    """Jacobian of the shadow map at `rho` (docs/deviations.md#m5): `rho^S_dot = J rho_dot`."""
     s = float(rho @ rho)
     return -(_EYE3 - 2.0 * np.outer(rho, rho) / s) / s
 

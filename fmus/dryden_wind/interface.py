@@ -1,4 +1,4 @@
-"""Variable table of the Dryden wind FMU (names per DESIGN.md section 3)."""
+"""Variable table of the Dryden wind FMU (names per docs/signals.md)."""
 from fmus.common.interface import scalar, vector
 from fmus.dryden_wind.model import AIRSPEED_MIN, H_MAX_M, SAMPLE_TIME_MIN, SEED_MAX
 

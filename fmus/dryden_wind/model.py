@@ -1,6 +1,6 @@
 """Low-altitude Dryden turbulence (MIL-F-8785C / MIL-HDBK-1797), exactly discretised. numpy only.
 
-Standard (ERRATA D1; MIL-F-8785C sec. 3.7.2.3, also in the MathWorks Aerospace Blockset page
+Standard (docs/deviations.md#d1; MIL-F-8785C sec. 3.7.2.3, also in the MathWorks Aerospace Blockset page
 "Dryden Wind Turbulence Model (Continuous)", mathworks.com/help/aeroblks/
 drydenwindturbulencemodelcontinuous.html). Altitude `h` in feet, clipped at 10 ft (as JSBSim):
 
@@ -21,7 +21,7 @@ So at low altitude the two conventions describe the same spectra: `spec` changes
 scale lengths `L_v`, `L_w` and the form the filters are written in, not the turbulence. (Using the
 1797 transfer functions with the 8785C scale lengths would double the v/w scales: that is the
 trap the selector guards against.) Frozen turbulence: omega = V Omega, Phi(omega) = Phi(Omega)/V,
-with V the `airspeed` parameter (ERRATA D3).
+with V the `airspeed` parameter (docs/deviations.md#d3).
 
 Shaping filters (s in 1/s, T = L/V; MIL-F-8785C / MathWorks transfer functions):
 
@@ -30,7 +30,7 @@ Shaping filters (s in 1/s, T = L/V; MIL-F-8785C / MathWorks transfer functions):
 
 so that |H(j omega)|^2 = Phi(omega), one-sided per rad/s. Unit-intensity white noise
 (E[n(t) n(t')] = delta(t - t')) through G has variance (1/pi) int_0^inf |G|^2 d omega, so the
-filter implemented is G = sqrt(pi) H (ERRATA D2: this is where a factor sqrt(pi) goes missing).
+filter implemented is G = sqrt(pi) H (docs/deviations.md#d2: this is where a factor sqrt(pi) goes missing).
 
 Discretisation: each filter is realised in dimensionless time theta = t / T as a cascade of two
 unit lags, ds1 = -s1 dtheta + dW, ds2 = (s1 - s2) dtheta, y = sqrt(3) s1 + (1 - sqrt(3)) s2
@@ -66,7 +66,7 @@ import numpy as np
 FT = 0.3048                  # m per ft
 H_MIN_FT = 10.0              # altitude clip (JSBSim), ft
 H_MAX_M = 1000.0 * FT        # the low-altitude model holds below 1000 ft
-AIRSPEED_MIN = 1.0           # m/s, floor of the frozen-turbulence speed (ERRATA D3)
+AIRSPEED_MIN = 1.0           # m/s, floor of the frozen-turbulence speed (docs/deviations.md#d3)
 SAMPLE_TIME_MIN = 1e-6       # s
 SPEC_NAMES = ("MIL-F-8785C", "MIL-HDBK-1797")
 SEED_MAX = 2**31 - 1         # FMI Integer

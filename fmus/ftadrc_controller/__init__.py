@@ -8,7 +8,7 @@ Modules (pure python, plain floats on the per-sample path; numpy only in test re
 `FtadrcParams`), `design_plant` (the reduced plant the defaults were chosen on; tests and bench
 only), `interface` + `ftadrc_controller_fmu` (FMU `FtadrcController`).
 
-Observer-error truth for the master (DESIGN section 3): the output `mu` is the applied auxiliary
+Observer-error truth for the master (docs/signals.md#observer-truth): the output `mu` is the applied auxiliary
 input on the branch of the input `rho_meas` (the plant's `|rho| <= 1` branch), so
 `Delta_tau = E_bar(rho)^-1 (rho_ddot - mu)` (`feedback_linearization.disturbance_torque_truth`,
 nominal inertia) is comparable sample by sample with `dtau_hat`, whatever branch the controller
@@ -19,7 +19,7 @@ Defaults and why (closed-loop figures: `tests/test_ftadrc_controller_loop.py`,
 - Table 4: `C = (5, 5, 30)`, `k1 = 70`, `k2 = 10`, `p1 = p2 = 0.5`; Table 3: nominal inertia
   `(0.05, 0.05, 0.5)`, `l = 0.4`; `lambda_T, lambda_Q` from `airframe.allocation_coefficients()`
   (motor_prop's governor at duty 1).
-- `sigma_bl = 306.25 = (k1 / omega_a)^2` with `omega_a = 4 rad/s` (ERRATA E3). The nominal roll
+- `sigma_bl = 306.25 = (k1 / omega_a)^2` with `omega_a = 4 rad/s` (docs/deviations.md#e3). The nominal roll
   inertia is half the true one (K = 0.5), and a fast observer then makes the rotor lag look twice
   as slow (the compensated plant is `1 / (2 tau_a s + 1)`), so the law's gain inside the layer
   is held at about a quarter of `K / tau_a` for motor_prop's 33 ms governor. Margin measured:
@@ -57,7 +57,7 @@ Defaults and why (closed-loop figures: `tests/test_ftadrc_controller_loop.py`,
   keeps FTADRC within 0.05 deg and ADRC within about 1 deg there, at the cost of overshoot at
   33 ms (FTADRC 3.8 %, ADRC 12 %) and a larger disturbance peak.
 
-Changed from the paper (and why): ERRATA M3 (phi from the dynamics), M4 (closed-form E^-1), O1
+Changed from the paper (and why, docs/deviations.md): M3 (phi from the dynamics), M4 (closed-form E^-1), O1
 (switch on |e|), O2 (Levant gains for delta^2 L), O4 (growth cap, exact-ZOH chain update), T1
 (fhan with sign(y)), T2 (one TD, nearest image, return to the short branch at rest; switching in
 mid-manoeuvre makes the reference acceleration jump by `4 I J_dot z2`), L1 (reference

@@ -1,4 +1,4 @@
-"""The conventional ADRC the paper compares against (Section 3, Fig. 6; ERRATA B1).
+"""The conventional ADRC the paper compares against (Section 3, Fig. 6; docs/deviations.md#b1).
 
 Han (2009): tracking differentiator (the same TD as FTADRC, `tracking_differentiator`), an
 extended state observer and a nonlinear state-error feedback (NLSEF). Here:

@@ -1,4 +1,4 @@
-"""Control allocation, paper Eq. 49-50 with clipping (ERRATA A1).
+"""Control allocation, paper Eq. 49-50 with clipping (docs/deviations.md#a1).
 
 Rotor thrusts from torque and collective thrust, `a = l / sqrt(2)`, `kappa = lambda_Q / lambda_T`:
 

@@ -1,4 +1,4 @@
-"""The sampled attitude controller: FTADRC (paper Fig. 7) or the conventional ADRC (ERRATA B1).
+"""The sampled attitude controller: FTADRC (paper Fig. 7) or the conventional ADRC (docs/deviations.md#b1).
 
 `SampledController.sample(...)` is one execution of the firmware's control task at one sample
 instant: it reads the measured attitude and rates, the Euler reference and the collective thrust
@@ -6,7 +6,7 @@ and computes the motor duties, which the FMU holds until the next instant (zero-
 
 One sample, in order:
 1. reference MRP `rho_d` from the ZYX Euler reference (cached while the reference is constant);
-2. tracking differentiator (Eq. 35, `fhan`, ERRATA T1) fed the nearer of `rho_d`, `rho_d^S`;
+2. tracking differentiator (Eq. 35, `fhan`, docs/deviations.md#t1) fed the nearer of `rho_d`, `rho_d^S`;
    its state returns to the short branch when at rest (T2, see `tracking_differentiator`);
 3. working branch: of the measured `rho` and its shadow, the one nearer the TD position (T2);
    when that choice jumps branch the observer's state is mapped with the shadow Jacobian (M5);
@@ -18,7 +18,7 @@ One sample, in order:
    `mu = phi_bar + E_bar tau_alloc` (the torque the clipped duties deliver; an anti-windup
    choice: saturation is not mistaken for a disturbance).
 
-Branch bookkeeping for the observer-error truth (DESIGN section 3): the output `mu` is always
+Branch bookkeeping for the observer-error truth (docs/signals.md#observer-truth): the output `mu` is always
 expressed on the branch of the *input* `rho_meas` (the plant's `|rho| <= 1` branch), recomputed as
 `phi_bar(rho_meas) + E_bar(rho_meas) tau_alloc` when the controller works on the shadow branch.
 The master then gets the true lumped disturbance as `Delta_mu = rho_ddot - mu` and
@@ -75,14 +75,14 @@ class FtadrcParams:
     lambda_T: float = _LAMBDA_T        # N, rotor thrust at duty 1 (Eq. 50), default actuators
     lambda_Q: float = _LAMBDA_Q        # N m, rotor drag torque at duty 1 (Eq. 50)
     collective_margin: float = 1.0     # share of thrust_ref the allocator may move for yaw
-    # -- FTADRC feedback law (Table 4) and boundary layer (ERRATA L4, E3)
+    # -- FTADRC feedback law (Table 4) and boundary layer (docs/deviations.md L4, E3)
     C: tuple = (5.0, 5.0, 30.0)        # 1/s, sliding-surface slopes (Table 4)
     k1: float = 70.0                   # HOSM gain of sigma ||sigma||^-p1 (Table 4)
     k2: float = 10.0                   # HOSM gain of sigma ||sigma||^p2 (Table 4)
     p1: float = 0.5                    # Table 4
     p2: float = 0.5                    # Table 4
     sigma_bl: float = 306.25           # 1/s, boundary layer (k1/omega_a)^(1/p1), omega_a = 4 rad/s
-    # -- FTESO (Eq. 29, ERRATA O1-O4)
+    # -- FTESO (Eq. 29, docs/deviations.md O1-O4)
     L: tuple = (100.0, 100.0, 5.0)     # 1/s^3, bound on |d Delta_mu/dt| per axis (Eq. 28)
     delta: float = 2e-3                # switching level on |xi1_hat - xi1| (MRP)
     epsilon: float = 0.5               # exponent offset of the uniform branch
@@ -90,10 +90,10 @@ class FtadrcParams:
     lin_bandwidth: tuple = (500.0, 500.0, 80.0)  # rad/s, FTESO small-error linear zone (<= cap)
     # -- both observers
     actuator_tau: float = 0.0          # s, actuator model on the observers' input (0: off)
-    # -- tracking differentiator (Eq. 35, ERRATA T1, E3)
+    # -- tracking differentiator (Eq. 35, docs/deviations.md T1, E3)
     td_r: tuple = (1.0, 1.0, 0.5)      # 1/s^2, MRP acceleration bound per axis
     td_h0: float = 0.01                # s, fhan filter factor (>= sample_period)
-    # -- conventional ADRC (ERRATA B1)
+    # -- conventional ADRC (docs/deviations.md#b1)
     adrc_omega_o: tuple = (37.0, 37.0, 14.0)    # rad/s, linear ESO bandwidth, = (L/delta)^(1/3)
     adrc_c: tuple = (1.5, 1.5, 1.55)            # NLSEF damping factor: kd = 2 c / h1
     adrc_h1: tuple = (0.158, 0.158, 0.0913)     # s, NLSEF precision factor: kp = 1 / h1^2
@@ -349,7 +349,7 @@ def instants_before(t_end: float, t0: float, period: float) -> int:
 
     Integer arithmetic on the sample index, with a tolerance of 1e-6 of a period for the
     rounding of importer-accumulated times: a doStep `[t, t + h)` executes indices
-    `instants_before(t, ...) .. instants_before(t + h, ...) - 1` (DESIGN principle 1).
+    `instants_before(t, ...) .. instants_before(t + h, ...) - 1` (docs/layout.md#principles, item 1).
     """
     x = (t_end - t0) / period
     n = math.ceil(x - 1e-6)

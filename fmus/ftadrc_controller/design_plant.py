@@ -1,12 +1,12 @@
 """A small pure-python attitude plant for choosing and checking the controller's defaults.
 
 Not the project's plant (that is motor_prop + rigid_body): a reduced model with the effects that
-decide stability (ERRATA E1-E3), used by the controller's closed-loop tests and benchmark:
+decide stability (docs/deviations.md E1-E3), used by the controller's closed-loop tests and benchmark:
 
 - rigid body Eq. 3 with the *true* inertia (Table 3: 0.1, 0.1, 0.22 kg m^2), MRP kinematics and
   the shadow switch Eq. 5 (the output `rho` stays on `|rho| <= 1`), gyroscopic terms
   `+J_r Omega_r omega_y`, `-J_r Omega_r omega_x` and the rotor-acceleration reaction on yaw
-  (ERRATA M2);
+  (docs/deviations.md#m2);
 - each rotor's speed follows its commanded speed `duty * Omega_max` (speed governor, E3) with a
   first-order lag `tau_a` and optional acceleration limits; `T = k_T Omega^2`, `Q = k_Q Omega^2`
   (static air, airframe constants);
@@ -22,7 +22,7 @@ from fmus.common import airframe
 
 def _hover_accel_limits():
     """Spin-up / spin-down acceleration limits (rad/s^2) of one rotor at hover: full battery
-    voltage / zero voltage on the motor of Eq. 9 (ERRATA E1), static-air drag."""
+    voltage / zero voltage on the motor of Eq. 9 (docs/deviations.md#e1), static-air drag."""
     kt = airframe.torque_constant()
     w = math.sqrt(airframe.HOVER_THRUST / 4.0 / airframe.thrust_coefficient())
     q = airframe.torque_coefficient() * w * w

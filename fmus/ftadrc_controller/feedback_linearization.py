@@ -1,14 +1,14 @@
 """Input-output feedback linearisation of the attitude dynamics in MRPs (paper Eq. 15-26).
 
-With `xi1 = rho`, `xi2 = rho_dot = T(rho) omega`, `T = B / 4` (ERRATA notation) the attitude
+With `xi1 = rho`, `xi2 = rho_dot = T(rho) omega`, `T = B / 4` (notation of docs/deviations.md) the attitude
 obeys `xi2_dot = phi(x) + E(x) u` (Eq. 20-21), with
 
 - `phi = T(rho) omega_dot_nom + T_dot(rho, rho_dot) omega` with
   `omega_dot_nom = -I^-1 (omega x I omega)`
-  (ERRATA M3: computed from the dynamics, equal to `L_f^2 h`; Appendix A's printed row 1 divides
+  (docs/deviations.md#m3: computed from the dynamics, equal to `L_f^2 h`; Appendix A's printed row 1 divides
   a term by `2 I_x` where it must be `2 I_z`),
 - `E = T(rho) I^-1` (Eq. 18) and, because `B^T B = (1 + s)^2 I`, the closed form
-  `E^-1 = 4 diag(I) B^T / (1 + s)^2` (ERRATA M4), no matrix inversion.
+  `E^-1 = 4 diag(I) B^T / (1 + s)^2` (docs/deviations.md#m4), no matrix inversion.
 
 The controller evaluates these with the *nominal* inertia (`phi_bar`, `E_bar`, Eq. 22). The
 gyroscopic and rotor-reaction terms of Eq. 3 are left out on purpose: they are part of the lumped
@@ -42,7 +42,7 @@ def rho_dot(r1: float, r2: float, r3: float, w1: float, w2: float, w3: float) ->
 
 def phi_bar(r1: float, r2: float, r3: float, w1: float, w2: float, w3: float,
             ix: float, iy: float, iz: float) -> tuple[Vec3, Vec3]:
-    """`(phi_bar, rho_dot)`: the nominal drift `L_f^2 h` of Eq. 20 (ERRATA M3) and `xi2`.
+    """`(phi_bar, rho_dot)`: the nominal drift `L_f^2 h` of Eq. 20 (docs/deviations.md#m3) and `xi2`.
 
     `phi = T wd + T_dot w` with `wd = -I^-1 (w x I w)`, `T_dot w = B_dot w / 4` and
     `B_dot w = -2 (rho . rho_dot) w + 2 rho_dot x w + 2 rho_dot (rho . w) + 2 rho (rho_dot . w)`.
@@ -87,7 +87,7 @@ def e_apply(r1: float, r2: float, r3: float, u1: float, u2: float, u3: float,
 
 def e_inv_apply(r1: float, r2: float, r3: float, m1: float, m2: float, m3: float,
                 ix: float, iy: float, iz: float) -> Vec3:
-    """`E_bar^-1 m = 4 diag(I) B^T m / (1 + s)^2` (ERRATA M4): MRP acceleration to torque."""
+    """`E_bar^-1 m = 4 diag(I) B^T m / (1 + s)^2` (docs/deviations.md#m4): MRP acceleration to torque."""
     s = r1 * r1 + r2 * r2 + r3 * r3
     a = 1.0 - s
     k = 4.0 / ((1.0 + s) * (1.0 + s))
@@ -106,7 +106,7 @@ def shadow(r1: float, r2: float, r3: float) -> Vec3:
 
 def shadow_jacobian_apply(r1: float, r2: float, r3: float,
                           v1: float, v2: float, v3: float) -> Vec3:
-    """`J v` with `J = -(I - 2 rho rho^T / s) / s` (ERRATA M5), the shadow map's Jacobian at rho."""
+    """`J v` with `J = -(I - 2 rho rho^T / s) / s` (docs/deviations.md#m5), the shadow map's Jacobian at rho."""
     s = r1 * r1 + r2 * r2 + r3 * r3
     c = 2.0 * (r1 * v1 + r2 * v2 + r3 * v3) / s
     return ((c * r1 - v1) / s, (c * r2 - v2) / s, (c * r3 - v3) / s)
@@ -142,7 +142,7 @@ def disturbance_torque_truth(rho: Vec3, rho_ddot: Vec3, mu: Vec3,
 
 # -- numpy reference (tests) --------------------------------------------------------------------
 def phi_bar_np(rho: np.ndarray, omega: np.ndarray, inertia: np.ndarray) -> np.ndarray:
-    """Reference `phi` of ERRATA M3 from `mrp.b_matrix` / `mrp.b_matrix_dot`."""
+    """Reference `phi` of docs/deviations.md#m3 from `mrp.b_matrix` / `mrp.b_matrix_dot`."""
     inertia = np.asarray(inertia, dtype=float)
     wd = -np.cross(omega, inertia * omega) / inertia
     rd = mrp.rho_dot(rho, omega)
@@ -155,14 +155,14 @@ def e_matrix_np(rho: np.ndarray, inertia: np.ndarray) -> np.ndarray:
 
 
 def e_inverse_np(rho: np.ndarray, inertia: np.ndarray) -> np.ndarray:
-    """Closed-form `E^-1 = 4 diag(I) B^T / (1 + s)^2` (ERRATA M4)."""
+    """Closed-form `E^-1 = 4 diag(I) B^T / (1 + s)^2` (docs/deviations.md#m4)."""
     s = float(rho @ rho)
     return 4.0 * np.asarray(inertia, dtype=float)[:, None] * mrp.b_matrix(rho).T / (1.0 + s) ** 2
 
 
 def phi_appendix_a2(rho: np.ndarray, omega: np.ndarray, inertia: np.ndarray,
                     corrected: bool = True) -> np.ndarray:
-    """Appendix A, Eq. A2, transcribed term by term (with ERRATA M3's fix if `corrected`).
+    """Appendix A, Eq. A2, transcribed term by term (with the fix of docs/deviations.md#m3 if `corrected`).
 
     Kept only so that a test can show the printed row 1 is wrong and the corrected one equals
     `phi_bar_np`. Not used by the controller.

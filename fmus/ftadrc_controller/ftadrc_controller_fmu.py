@@ -1,11 +1,11 @@
 """FMI 2.0 co-simulation adapter of the sampled FTADRC / ADRC controller (class == MODEL_NAME).
 
-Sampling (DESIGN principle 1): a doStep `[t, t + h)` executes every sample instant
+Sampling (docs/layout.md#principles, item 1): a doStep `[t, t + h)` executes every sample instant
 `t0 + k * sample_period` with `t <= t_k < t + h`, decided on the integer sample index
 (`controller.instants_before`), with the inputs present during that step (the importer holds
 them), and the outputs are held in between. `t0` is the experiment's start time.
 
-Outputs right after initialisation (DESIGN principle 2): `exit_initialization_mode` computes a
+Outputs right after initialisation (docs/layout.md#principles, item 2): `exit_initialization_mode` computes a
 *preview* of the sample at `t0` from the inputs set so far and then restores the pristine state,
 so the instant `t0` is executed for real exactly once, in the first doStep, with the inputs the
 importer set for it (which may differ from those at initialisation). If the inputs do not change
@@ -19,7 +19,7 @@ import os
 import sys
 
 # Use the `fmus` bundled beside this file, not one the host or another FMU imported: a
-# Python host and all pythonfmu FMUs in a process share sys.modules (DESIGN.md section 1).
+# Python host and all pythonfmu FMUs in a process share sys.modules (docs/layout.md#bundling).
 # The host's modules are put back afterwards; ours live on through the names bound here.
 _FROM_FMU = not __package__          # pythonfmu imports us as a top-level module
 if _FROM_FMU:

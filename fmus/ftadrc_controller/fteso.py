@@ -1,4 +1,4 @@
-"""Fixed-time extended state observer (FTESO), paper Eq. 27-30, with ERRATA O1-O5.
+"""Fixed-time extended state observer (FTESO), paper Eq. 27-30, with docs/deviations.md O1-O5.
 
 Per axis `i` the observer estimates `xi1 = rho_i`, `xi2 = rho_dot_i` and the lumped disturbance
 `xi3 = Delta_mu_i` of `xi1_dot = xi2`, `xi2_dot = xi3 + mu`, `xi3_dot = zeta`, `|zeta| <= L`
@@ -155,5 +155,5 @@ def chain_update(z1: float, z2: float, z3: float, g1: float, g2: float, g3: floa
 
 def linear_eso_injection(e: float, omega_o: float) -> tuple[float, float, float]:
     """Gao's linear ESO injections for bandwidth `omega_o` (all poles at `-omega_o`):
-    `(3 w e, 3 w^2 e, w^3 e)`. Used by the conventional ADRC baseline (ERRATA B1)."""
+    `(3 w e, 3 w^2 e, w^3 e)`. Used by the conventional ADRC baseline (docs/deviations.md#b1)."""
     return 3.0 * omega_o * e, 3.0 * omega_o * omega_o * e, omega_o * omega_o * omega_o * e

@@ -1,4 +1,4 @@
-"""Multivariable fixed-time second-order sliding-mode law (paper Eq. 37-48, ERRATA L1-L5).
+"""Multivariable fixed-time second-order sliding-mode law (paper Eq. 37-48, docs/deviations.md L1-L5).
 
     sigma = C (xi1 - xi1_d) + (xi2 - xi2_d)                                   (Eq. 37)
     mu    = xi2_d_dot - C (xi2 - xi2_d)
@@ -9,7 +9,7 @@
 - L3: at `sigma = 0` the `k1` term is `0 * inf` in floating point; it is 0 there.
 - L4: sampled with a zero-order hold, the `k1` term chatters with amplitude about
   `(h K k1 / 2)^(1/p1)`; the boundary layer `max(||sigma||, sigma_bl)` in the `k1` term only
-  removes it. ERRATA E3 sizes it from the actuator bandwidth `omega_a` instead, so that the law's
+  removes it. docs/deviations.md#e3 sizes it from the actuator bandwidth `omega_a` instead, so that the law's
   gain inside the layer, `k1 sigma_bl^-p1`, equals `omega_a`: `sigma_bl = (k1 / omega_a)^(1/p1)`.
 - L5: with `p1 = p2 = p` the closed loop `sigma_dot = -k1 sigma ||sigma||^-p - k2 sigma ||sigma||^p`
   (Eq. 40) reaches 0 from `||sigma0||` in exactly
@@ -23,7 +23,7 @@ import math
 
 def reaching_time(sigma0: float, k1: float, k2: float, p: float, sigma_end: float = 0.0) -> float:
     """Exact time for `||sigma||` to fall from `sigma0` to `sigma_end` under Eq. 40 with
-    p1 = p2 = p (ERRATA L5)."""
+    p1 = p2 = p (docs/deviations.md#l5)."""
     c = math.sqrt(k2 / k1)
     return (math.atan(c * sigma0 ** p) - math.atan(c * sigma_end ** p)) / (p * math.sqrt(k1 * k2))
 
@@ -39,7 +39,7 @@ def paper_time_bound(k1: float, k2: float, p1: float, p2: float) -> float:
 
 
 def boundary_layer_for_bandwidth(k1: float, p1: float, omega_a: float) -> float:
-    """`sigma_bl` giving the `k1` term a gain `omega_a` inside the layer (ERRATA E3)."""
+    """`sigma_bl` giving the `k1` term a gain `omega_a` inside the layer (docs/deviations.md#e3)."""
     return (k1 / omega_a) ** (1.0 / p1)
 
 

@@ -1,4 +1,4 @@
-"""Variable table of the ftadrc_controller FMU (DESIGN.md section 3 contract)."""
+"""Variable table of the ftadrc_controller FMU (contract: docs/signals.md)."""
 from __future__ import annotations
 
 from fmus.common import airframe
@@ -54,7 +54,7 @@ VARIABLES = (
     *scalar("samples", "output", "Sample instants executed so far", "", 0, kind="Integer",
             min=0, **_OUT),
     # -- parameters (names = FtadrcParams fields)
-    *scalar("algorithm", "parameter", "0 = FTADRC, 1 = conventional ADRC (ERRATA B1)", "",
+    *scalar("algorithm", "parameter", "0 = FTADRC, 1 = conventional ADRC (docs/deviations.md#b1)", "",
             _P.algorithm, kind="Integer", min=0, max=1),
     *scalar("sample_period", "parameter", "Controller sample period (> 0)", "s",
             _P.sample_period, min=0.0),
@@ -77,14 +77,14 @@ VARIABLES = (
     *scalar("p2", "parameter", "HOSM exponent p2 (Table 4, 0 < p2 < 1)", "", _P.p2,
             min=0.0, max=1.0),
     *scalar("sigma_bl", "parameter", "Boundary layer of the k1 term, (k1/omega_a)^(1/p1) "
-            "(ERRATA L4, E3)", "1/s", _P.sigma_bl, min=0.0),
+            "(docs/deviations.md L4, E3)", "1/s", _P.sigma_bl, min=0.0),
     *vector("L", 3, "parameter", "FTESO bound on the lumped disturbance's derivative (Eq. 28)",
             "1/s3", _P.L, min=0.0),
     *scalar("delta", "parameter", "FTESO switching level / scaling delta (Eq. 29)", "",
             _P.delta, min=0.0),
     *scalar("epsilon", "parameter", "FTESO uniform-branch exponent offset (Eq. 29)", "",
             _P.epsilon, min=0.0),
-    *scalar("hpole_max", "parameter", "FTESO growth cap: max sample period x pole (ERRATA O4)",
+    *scalar("hpole_max", "parameter", "FTESO growth cap: max sample period x pole (docs/deviations.md#o4)",
             "", _P.hpole_max, min=0.0),
     *vector("lin_bandwidth", 3, "parameter", "FTESO small-error linear zone: bandwidth of the "
             "linear observer Levant's branch becomes below e_lin = L / w^3 (capped at "

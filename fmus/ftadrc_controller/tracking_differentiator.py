@@ -1,18 +1,18 @@
-"""Han's tracking differentiator on MRPs with shadow handling (paper Eq. 35-37, ERRATA T1-T2).
+"""Han's tracking differentiator on MRPs with shadow handling (paper Eq. 35-37, docs/deviations.md T1-T2).
 
 `fhan` is Han's (2009) time-optimal synthesis function for the discrete double integrator
-(ERRATA T1, with the `sign(y)` that circulating code drops). The discrete TD is
+(docs/deviations.md T1, with the `sign(y)` that circulating code drops). The discrete TD is
 
     z1(k+1) = z1(k) + h z2(k),   z2(k+1) = z2(k) + h fhan(z1(k) - v, z2(k), r, h0)
 
 with `r` the acceleration bound (1/s^2 in MRP units) and `h0` the filter factor (s, >= h).
 
-Shadow handling (ERRATA T2, replacing the two-TD scheme of Eq. 36-37, which is singular at
+Shadow handling (docs/deviations.md T2, replacing the two-TD scheme of Eq. 36-37, which is singular at
 `rho_d = 0` and can turn the long way round): a single TD on one continuous branch, fed each
 sample whichever of `rho_d`, `rho_d^S` is nearer to its position `z1`, so it heads for the nearer
 image of the target attitude and a 170 deg -> -170 deg yaw command turns 20 deg through 180 deg.
 The TD's state is brought back to the short branch `|z1| <= 1` (position by Eq. 5, velocity by
-the Jacobian `J`, ERRATA M5) once it is past `|z1| = 1` *and at rest* (`|z2| <= TD_REST_RATE`),
+the Jacobian `J`, docs/deviations.md#m5) once it is past `|z1| = 1` *and at rest* (`|z2| <= TD_REST_RATE`),
 or unconditionally past `|z1|^2 = TD_FORCE_NORM2` (225 deg). Switching in mid-manoeuvre would be
 exact for position and velocity but not for the reference acceleration: `fhan` restarts its
 bang-bang decision in the new coordinates, where the mapped trajectory has the extra curvature
@@ -27,7 +27,7 @@ from fmus.ftadrc_controller.feedback_linearization import shadow_jacobian_apply
 
 
 def fhan(x1: float, x2: float, r: float, h0: float) -> float:
-    """Han's `fhan(x1, x2, r, h0)` (ERRATA T1): drives `x1 -> 0` with `x1'' = fhan`, |fhan| <= r."""
+    """Han's `fhan(x1, x2, r, h0)` (docs/deviations.md#t1): drives `x1 -> 0` with `x1'' = fhan`, |fhan| <= r."""
     d = r * h0 * h0
     a0 = h0 * x2
     y = x1 + a0
@@ -43,7 +43,7 @@ def fhan(x1: float, x2: float, r: float, h0: float) -> float:
 
 
 def fhan_reference(x1: float, x2: float, r: float, h0: float) -> float:
-    """`fhan` written literally with `sign` and `fsg` as in ERRATA T1 (for tests)."""
+    """`fhan` written literally with `sign` and `fsg` as in docs/deviations.md#t1 (for tests)."""
     def sign(x):
         return (x > 0.0) - (x < 0.0)
 

@@ -24,7 +24,7 @@ the caller). Eq. 12 is kept as printed, including its profile-drag term
 hover): the calibrated `C_d = 0.0380` then matches the paper's 0.0384, which shows that the
 paper computed it this way, and the calibration absorbs the difference in static air.
 
-Guards (ERRATA P2): the Prandtl exponent uses `|lambda|` (floored), so F is finite and in
+Guards (docs/deviations.md#p2): the Prandtl exponent uses `|lambda|` (floored), so F is finite and in
 `(0, 1]` for descent with forward speed; the element midpoints never reach the tip.
 
 A damaged propeller is modelled as a blade cut short: `tip_loss_fraction = delta` removes the
@@ -46,11 +46,11 @@ from typing import Callable
 import numpy as np
 
 # iteration limits: Newton on Eq. 10 with F held needs 1-6 steps to 1e-12; the converged solve
-# needs 3-10 coupled Newton steps (ERRATA P3)
+# needs 3-10 coupled Newton steps (docs/deviations.md#p3)
 MAX_OUTER = 60
 MAX_NEWTON = 40
 TOLERANCE = 1e-12
-LAMBDA_FLOOR = 1e-9          # |lambda| floor in the Prandtl exponent (ERRATA P2)
+LAMBDA_FLOOR = 1e-9          # |lambda| floor in the Prandtl exponent (docs/deviations.md#p2)
 
 
 @dataclass(frozen=True)
@@ -138,7 +138,7 @@ def prandtl(lam: np.ndarray, r: np.ndarray, r_tip: float, blade_count: int) -> n
     """Prandtl tip-loss factor `F = (2/pi) arccos(exp(-f))`, `f = (N_b/2)(r_t - r)/(r phi)`.
 
     With the inflow angle `phi = lambda / r` this is `f = (N_b/2)(r_t - r)/|lambda|`
-    (ERRATA P2: `|lambda|`, floored, so that F stays in (0, 1] in descent with forward speed).
+    (docs/deviations.md#p2: `|lambda|`, floored, so that F stays in (0, 1] in descent with forward speed).
     """
     f = 0.5 * blade_count * (r_tip - r) / np.maximum(np.abs(lam), LAMBDA_FLOOR)
     return (2.0 / math.pi) * np.arccos(np.exp(-f))
@@ -177,7 +177,7 @@ def solve_inflow_nested(blade: Blade, lift_slope: float, lambda_c, mu, outer: in
     (None: until the step is below `tol`). The returned `F` is the one `lambda` was solved with,
     so that the pair satisfies Eq. 10 (the last update of F is what a further pass would use).
 
-    In static air this converges geometrically (ERRATA P3). In descent with edgewise flow the
+    In static air this converges geometrically (docs/deviations.md#p3). In descent with edgewise flow the
     tip elements, where `lambda` is near 0 and F very sensitive to it, can settle into a
     two-cycle instead (for example `lambda_c = -0.05, mu = 0.1`); `solve_inflow` removes that.
     """

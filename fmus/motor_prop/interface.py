@@ -1,4 +1,4 @@
-"""FMI interface of the motor_prop FMU (names per DESIGN.md section 3).
+"""FMI interface of the motor_prop FMU (names per docs/signals.md).
 
 Parameter names equal the fields of `model.MotorPropParams` (vector fields <-> `name[1..4]`).
 """
@@ -71,7 +71,7 @@ VARIABLES = (
             min=0.0),
     *scalar("lift_slope", "parameter",
             "Blade lift-curve slope C_la per rad (> 0); default from the Eq. 14 calibration "
-            "for 40 elements (the paper's 23.91 is not reproducible, ERRATA P1)", "",
+            "for 40 elements (the paper's 23.91 is not reproducible, docs/deviations.md#p1)", "",
             _P.lift_slope, min=0.0),
     *scalar("drag_coefficient", "parameter",
             "Blade profile drag coefficient C_d; default from the Eq. 14 calibration", "",

@@ -7,10 +7,10 @@ Motor (Eq. 6-9, inductance neglected): `i = (u - Omega/K_v)/R_M`, net shaft torq
 `Q_M = K_T (i - i0)` with `K_T = 1/K_v` in SI (N m/A = V s/rad), `J_r dOmega/dt = Q_M - Q`.
 The rotor cannot turn backwards: at `Omega = 0` a net negative torque holds it (static friction,
 the ESC does not reverse). `motor_torque` is `Q_M`, the torque the stator exerts on the rotor,
-which the frame feels in reaction (ERRATA M2); `drag_torque` is the aerodynamic `Q`. Both are
+which the frame feels in reaction (docs/deviations.md#m2); `drag_torque` is the aerodynamic `Q`. Both are
 magnitudes about the rotor's own spin axis; rigid_body applies the spin signs.
 
-ESC (ERRATA E1-E3), `esc_mode`:
+ESC (docs/deviations.md E1-E3), `esc_mode`:
 - 0 `speed` (default): a speed governor with two degrees of freedom. Duty `r` commands
   `Omega_cmd = r Omega_max`, which a first-order reference model turns into `Omega_ref`,
   `dOmega_ref/dt = omega_b (Omega_cmd - Omega_ref)`, `omega_b = governor_bandwidth`. The motor
@@ -48,7 +48,7 @@ BEMT (`bemt_mode`): 0 `fast` (default), `C_T, C_Q` from a per-rotor table over
 `(lambda_c, mu)` built at initialisation, bilinear; 1 `exact`, the converged BEMT solve on every
 sub-step. The coefficients are evaluated once per sub-step, at its start, and held through the
 RK4 stages (`Q = C_Q rho pi R^5 Omega^2` is updated with `Omega` inside the stages). In static air
-this is exact, as `C_T` and `C_Q` do not depend on `Omega` there (ERRATA P4). The outputs at the
+this is exact, as `C_T` and `C_Q` do not depend on `Omega` there (docs/deviations.md#p4). The outputs at the
 end of a step are evaluated afresh at the end state (with the step's inputs), so every output is
 a function of the state and inputs at that instant.
 
@@ -69,7 +69,7 @@ from fmus.motor_prop import bemt, kernel
 
 ROTORS = 4
 
-# Eq. 14 calibration (ERRATA P1) of Table 2 with N = 40 elements, root cut-out at 32 mm,
+# Eq. 14 calibration (docs/deviations.md#p1) of Table 2 with N = 40 elements, root cut-out at 32 mm,
 # Prandtl tip loss, sigma(r) = N_b c(r) / (pi R): static C_T = 1.36e-2, C_Q = 2.028e-3.
 # Re-derived by tests/test_motor_prop_bemt.py::test_calibration_round_trip.
 CALIBRATED_LIFT_SLOPE = 17.312494960823994     # 1/rad (the paper prints 23.91)
@@ -260,7 +260,7 @@ def drag_slope(params: MotorPropParams, rotor_speed: float, cq: float) -> float:
 
 
 def motor_time_constant(params: MotorPropParams, rotor_speed: float, cq: float) -> float:
-    """Small-signal speed time constant of the motor on a fixed voltage (ERRATA E1), s:
+    """Small-signal speed time constant of the motor on a fixed voltage (docs/deviations.md#e1), s:
     `J_r / (K_T / (R_M K_v) + 2 k_Q Omega)`."""
     return 1.0 / drag_slope(params, rotor_speed, cq)
 

@@ -3,7 +3,7 @@ import os
 import sys
 
 # Use the `fmus` bundled beside this file, not one the host or another FMU imported: a
-# Python host and all pythonfmu FMUs in a process share sys.modules (DESIGN.md section 1).
+# Python host and all pythonfmu FMUs in a process share sys.modules (docs/layout.md#bundling).
 # The host's modules are put back afterwards; ours live on through the names bound here.
 _FROM_FMU = not __package__          # pythonfmu imports us as a top-level module
 if _FROM_FMU:

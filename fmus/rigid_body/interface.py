@@ -1,4 +1,4 @@
-"""FMI interface of the rigid_body FMU (names per DESIGN.md section 3)."""
+"""FMI interface of the rigid_body FMU (names per docs/signals.md)."""
 from __future__ import annotations
 
 from fmus.common.interface import scalar, vector
@@ -8,7 +8,7 @@ from fmus.rigid_body.sensors import SensorParams
 MODEL_NAME = "RigidBody"
 
 DESCRIPTION = (
-    "Quadrotor attitude dynamics in modified Rodrigues parameters (Eq. 3 with ERRATA M1-M2), "
+    "Quadrotor attitude dynamics in modified Rodrigues parameters (Eq. 3 with docs/deviations.md M1-M2), "
     "shadow switching |rho| <= 1 (Eq. 5), RK4 with a fixed maximum sub-step, inputs held over "
     "each communication step. Torques: thrust moments of the X frame, motor electromagnetic "
     "torque reactions, rotor gyroscopic terms, eccentric point mass weight, tau_ext. "

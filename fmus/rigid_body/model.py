@@ -5,23 +5,23 @@ the body rates (rad/s). The position is held: the paper's simulation frees the v
 from thrust and gravity, so only the attitude moves, about the fixed reference point O (the
 airframe's centre of mass, where the thrust moments are taken).
 
-Dynamics (Eq. 3 with ERRATA M1, M2; `J` the inertia tensor about O, `h_r = J_r Omega_r`,
+Dynamics (Eq. 3 with docs/deviations.md M1, M2; `J` the inertia tensor about O, `h_r = J_r Omega_r`,
 `Omega_r = sum_i spin_i Omega_i`, Eq. 4):
 
     rho_dot   = B(rho) omega / 4
     J omega_dot = tau_body - omega x (J omega)
     tau_body  = tau_thrust + tau_motor + tau_gyro + tau_ecc + tau_ext
 
-- `tau_thrust = sum_i r_i x (0, 0, -T_i)`: thrusts along -z_b at the hubs `r_i` (ERRATA A1:
+- `tau_thrust = sum_i r_i x (0, 0, -T_i)`: thrusts along -z_b at the hubs `r_i` (docs/deviations.md#a1:
   `tau_x = (l/sqrt2)(-T1 + T2 + T3 - T4)`, `tau_y = (l/sqrt2)(T1 + T2 - T3 - T4)`).
 - `tau_motor = (0, 0, sum_i spin_i Q_M,i)`: rotor i spins at `spin_i Omega_i` about -z_b; its
   motor applies `Q_M,i` to the rotor along that axis, so the frame feels `-Q_M,i` along it,
   i.e. `+spin_i Q_M,i` about +z_b. Since `J_r dOmega_i/dt = Q_M,i - Q_i`, this equals the drag
   torques with their spin signs plus the rotor-acceleration reaction `J_r dOmega_r/dt` of
-  ERRATA M2.
+  docs/deviations.md#m2.
 - `tau_gyro = -omega x (-h_r e_z) = (h_r omega_y, -h_r omega_x, 0)`: the rotors' angular momentum
   relative to the frame is `-h_r e_z`; these are Eq. 3's `+J_r Omega_r omega_y / I_x` and
-  `-J_r Omega_r omega_x / I_y` (ERRATA M2). With this split the total angular momentum
+  `-J_r Omega_r omega_x / I_y` (docs/deviations.md#m2). With this split the total angular momentum
   `R^T (J omega - h_r e_z)` is conserved when only internal motor torques act.
 - `tau_ecc = r_e x (R(rho) m_e g e_z)`: the weight of an eccentric point mass `m_e` at body
   position `r_e` (experiment case 1); gravity is +z of NED, `R(rho)` maps earth to body (M1).
@@ -377,7 +377,7 @@ class RigidBodyModel:
         p2 = c * w2 + 0.5 * (r3 * w1 - r1 * w3) + d * r2
         p3 = c * w3 + 0.5 * (r1 * w2 - r2 * w1) + d * r3
         # rho_ddot = (B omega_dot + B_dot omega) / 4, B_dot = -2 (rho.rho_dot) I + 2 [rho_dot x]
-        #            + 2 (rho_dot rho^T + rho rho_dot^T)   (ERRATA M3)
+        #            + 2 (rho_dot rho^T + rho rho_dot^T)   (docs/deviations.md#m3)
         dw = 0.5 * (r1 * wd1 + r2 * wd2 + r3 * wd3)
         e = -0.5 * (r1 * p1 + r2 * p2 + r3 * p3)
         pw = 0.5 * (p1 * w1 + p2 * w2 + p3 * w3)

@@ -45,7 +45,7 @@ def derivatives(t: float, x: np.ndarray, u: dict, p: RigidBodyParams) -> np.ndar
 
 
 def rho_ddot(x: np.ndarray, u: dict, p: RigidBodyParams) -> np.ndarray:
-    """`(B_dot omega + B omega_dot) / 4` (ERRATA M3 form)."""
+    """`(B_dot omega + B omega_dot) / 4` (the form of docs/deviations.md#m3)."""
     rho, omega = x[:3], x[3:]
     xd = derivatives(0.0, x, u, p)
     return (mrp.b_matrix_dot(rho, xd[:3]) @ omega + mrp.b_matrix(rho) @ xd[3:]) / 4.0

@@ -102,7 +102,7 @@ int main(int argc, char **argv) {
     CHECK(((Simple)sym(lib, "fmi2Terminate"))(c), "fmi2Terminate");
     ((FreeInstance)sym(lib, "fmi2FreeInstance"))(c);
     /* pythonfmu 0.7.0 can abort at exit() in a non-Python host unless the embedded interpreter
-       is finalised first (ERRATA F5). */
+       is finalised first (docs/layout.md#f5). */
     Finalize fin = (Finalize)dlsym(lib, "finalizePythonInterpreter");
     if (fin) fin();
     free(vrs);
