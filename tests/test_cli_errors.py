@@ -13,7 +13,6 @@ from pathlib import Path
 import pytest
 
 from cosim import scenario as scenario_mod
-from cosim.build import default_fmu_dir
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -82,6 +81,7 @@ def test_fmus_go_to_the_user_cache_and_results_where_out_says(tmp_path, fmu_path
     """From another directory, `cosim run` builds nothing there: the FMUs live in
     $XDG_CACHE_HOME/quadrotor-cosim/fmus/<digest of the sources>, and the results go to --out
     (default results/<scenario> of the current directory)."""
+    from cosim.build import default_fmu_dir
     cache = tmp_path / "cache"
     env = {**os.environ, "XDG_CACHE_HOME": str(cache)}
     old = os.environ.get("XDG_CACHE_HOME")

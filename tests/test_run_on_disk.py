@@ -15,7 +15,6 @@ from pathlib import Path
 import pytest
 
 from cosim.results import Results
-from cosim.run_folder import LOCK_NAME, OutputLock
 
 TOY = """
 stop_time = {stop}
@@ -75,6 +74,7 @@ def wait_for_rows(case_dir: Path, proc: subprocess.Popen, timeout=60.0) -> None:
 
 # -- one run per folder -------------------------------------------------------------------------
 def test_second_run_into_a_held_folder_fails_at_once_naming_the_holder(tmp_path, toy_fmu):
+    from cosim.run_folder import OutputLock
     path = toy_scenario(tmp_path, toy_fmu)
     out = tmp_path / "out"
     with OutputLock(out):
@@ -103,6 +103,7 @@ def test_two_runs_started_together_one_runs_one_refused(tmp_path, toy_fmu):
 
 def test_a_crashed_holder_leaves_no_stale_lock(tmp_path):
     """flock dies with its process: a folder whose run was SIGKILLed is free again."""
+    from cosim.run_folder import LOCK_NAME, OutputLock
     out = tmp_path / "out"
     child = subprocess.Popen([sys.executable, "-c",
                               "import sys, time; from cosim.run_folder import OutputLock\n"
