@@ -13,6 +13,7 @@ from cosim import analysis  # noqa: E402
 
 
 _AXIS_LABELS = ("roll", "pitch", "yaw")
+_START_OFF_DEG = 0.5   # an initial error above this counts as a reference step at t = 0
 
 
 def _figure(title: str, rows: int = 3):
@@ -32,7 +33,7 @@ def plot_attitude(sc_name, loaded, cfg, out: Path) -> Path:
             ax.plot(res.time, np.degrees(res.vector(cfg["attitude"])[:, i]), lw=1.0, label=case)
         ax.set_ylabel(f"{_AXIS_LABELS[i]} [deg]")
         ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
+        ax.legend(loc="upper left", fontsize=8, framealpha=0.6)
     axes[-1].set_xlabel("time [s]")
     return _save(fig, out / "attitude.png")
 
@@ -46,7 +47,7 @@ def _plot_cases(title: str, series: dict, ylabels, path: Path) -> Path:
     for ax, label in zip(axes, ylabels):
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
+        ax.legend(loc="upper left", fontsize=8, framealpha=0.6)
     axes[-1].set_xlabel("time [s]")
     return _save(fig, path)
 
@@ -57,7 +58,10 @@ def plot_tracking_error(sc_name, loaded, cfg, out: Path) -> Path:
     series = {}
     for case, res in loaded.items():
         err = np.degrees(analysis.tracking_error(res, cfg))
-        err[~analysis.holding(res, cfg, count_start=False)] = np.nan
+        # a start away from the reference (the paper's 20 deg at t = 0) is a step response too;
+        # a start on it (the experiments' hover) is where the disturbance response is
+        starts_off = bool(np.any(np.abs(err[0]) > _START_OFF_DEG))
+        err[~analysis.holding(res, cfg, count_start=starts_off)] = np.nan
         series[case] = (res.time, err)
     title = f"{sc_name}: tracking error"
     if any(np.isnan(e).any() for _, e in series.values()):
