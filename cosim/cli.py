@@ -78,7 +78,7 @@ def cmd_run(args) -> int:
     options = RunOptions(scenario=args.scenario, out_dir=args.out, cases=args.case or [],
                          overrides=dict(args.set or []), stop_time=args.stop_time,
                          seed=args.seed, fmu_dir=args.fmu_dir, plots=not args.no_plots,
-                         isolate=True)
+                         isolate=True, scheme=args.scheme)
     try:
         outcomes = run(options)
     except KeyboardInterrupt:
@@ -94,6 +94,15 @@ def cmd_run(args) -> int:
         print(f"error: case {o.case} stopped at t = {o.end_time:g} s: {o.message}\n"
               f"results up to that step are in {o.case_dir}", file=sys.stderr)
     return 1 if failed else 0
+
+
+def cmd_export_ssp(args) -> int:
+    from cosim.export import export_scenario
+    from cosim.runner import RunOptions
+    options = RunOptions(scenario=args.scenario, overrides=dict(args.set or []),
+                         stop_time=args.stop_time, seed=args.seed, fmu_dir=args.fmu_dir)
+    export_scenario(options, args.case, args.output)
+    return 0
 
 
 def cmd_wind_plot(args) -> int:
@@ -134,7 +143,7 @@ def make_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run a scenario (default: paper_simulation)")
     r.add_argument("scenario", nargs="?", default="paper_simulation",
-                   help="a shipped scenario name or a path to a .toml file")
+                   help="a shipped scenario name, or a path to a .toml or .ssp file")
     r.add_argument("--out", type=Path, default=None,
                    help="results folder [results/<scenario> in the current directory]")
     r.add_argument("--case", action="append", help="run only this case (repeatable)")
@@ -145,8 +154,24 @@ def make_parser() -> argparse.ArgumentParser:
                    help="replace the scenario's seed (wind and noise streams)")
     r.add_argument("--fmu-dir", type=Path, default=None,
                    help="where FMUs are built [the per-user cache]")
+    r.add_argument("--scheme", choices=("gauss-seidel", "jacobi"), default=None,
+                   help="co-simulation scheme [the scenario's, gauss-seidel by default]; jacobi "
+                        "as libcosim, with references and events in a Signals FMU")
     r.add_argument("--no-plots", action="store_true", help="write results only")
     r.set_defaults(func=cmd_run)
+
+    e = sub.add_parser("export-ssp", help="write one case as an SSP 1.0 archive (Jacobi system "
+                       "with its references and events in a Signals FMU)")
+    e.add_argument("scenario", help="a shipped scenario name or a path to a .toml file")
+    e.add_argument("-o", "--output", type=Path, required=True, help="the .ssp file to write")
+    e.add_argument("--case", default=None, help="the case [the scenario's first]")
+    e.add_argument("--set", action="append", type=_parse_set, metavar="INST.VAR=VALUE",
+                   help="override a parameter or input (repeatable)")
+    e.add_argument("--stop-time", type=float, default=None, help="simulated seconds")
+    e.add_argument("--seed", type=_parse_seed, default=None, help="replace the scenario's seed")
+    e.add_argument("--fmu-dir", type=Path, default=None,
+                   help="where FMUs are built [the per-user cache]")
+    e.set_defaults(func=cmd_export_ssp)
 
     w = sub.add_parser("wind-plot", help="plot a Dryden wind record like the paper's Fig. 10")
     w.add_argument("out", type=Path, nargs="?", default=Path("results/wind_record.png"))

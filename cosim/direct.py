@@ -141,16 +141,23 @@ class DirectInstance(InstanceBase):
     # -- life cycle ---------------------------------------------------------------------------
     def initialize(self, start_time: float, parameters: dict | None = None,
                    stop_time: float | None = None) -> None:
+        self.enter_initialization(start_time, parameters, stop_time)
+        self.exit_initialization()
+
+    def enter_initialization(self, start_time: float, parameters: dict | None = None,
+                             stop_time: float | None = None) -> None:
         self.time = start_time
         self.slave.setup_experiment(start_time, stop_time, None)
         self.slave.enter_initialization_mode()
         for name, value in (parameters or {}).items():
             self.set(name, value)
+
+    def exit_initialization(self) -> None:
         first = len(self.messages)
         self.slave.exit_initialization_mode()
         self._drain()
         self._initialized = True
-        self.check_parameters_accepted(first, start_time)
+        self.check_parameters_accepted(first, self.time)
 
     def do_step(self, t: float, h: float) -> None:
         self.time = t

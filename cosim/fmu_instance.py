@@ -228,16 +228,25 @@ class FmuInstance(InstanceBase):
     # -- life cycle ---------------------------------------------------------------------------
     def initialize(self, start_time: float, parameters: dict | None = None,
                    stop_time: float | None = None) -> None:
+        self.enter_initialization(start_time, parameters, stop_time)
+        self.exit_initialization()
+
+    def enter_initialization(self, start_time: float, parameters: dict | None = None,
+                             stop_time: float | None = None) -> None:
+        """fmi2SetupExperiment, fmi2EnterInitializationMode and the parameters; inputs may be
+        set and outputs read until `exit_initialization` (a Jacobi master iterates here)."""
         self.time = start_time
         self._call("fmi2SetupExperiment",
                    lambda: self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time))
         self._call("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)
         for name, value in (parameters or {}).items():
             self.set(name, value)
+
+    def exit_initialization(self) -> None:
         first = len(self.messages)
         self._call("fmi2ExitInitializationMode", self.fmu.exitInitializationMode)
         self._initialized = True
-        self.check_parameters_accepted(first, start_time)
+        self.check_parameters_accepted(first, self.time)
 
     def do_step(self, t: float, h: float) -> None:
         self.time = t

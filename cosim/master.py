@@ -14,7 +14,6 @@ import math
 import sys
 import time as wallclock
 from dataclasses import dataclass, field
-from fractions import Fraction
 from operator import itemgetter
 from pathlib import Path
 from typing import Callable
@@ -24,6 +23,7 @@ from cosim.fmu_instance import FmuError, FmuInstance
 from cosim.interrupt import deferred_interrupt
 from cosim.results import CsvRecorder, versions, write_json
 from cosim.scenario import Resolved, ScenarioError, is_multiple
+from fmus.common.ticks import tick_clock
 
 _TICK_TOLERANCE = 1e-9
 
@@ -59,6 +59,7 @@ class _Wired:
     out_refs: list[int] = field(default_factory=list)
     out_slots: list[int] = field(default_factory=list)
     out_discrete: list[tuple[int, str]] = field(default_factory=list)   # (slot, Integer output)
+    in_held: list[int] = field(default_factory=list)      # Jacobi: held slot of each input
 
 
 def ticks_of(step: float, base: float, what: str) -> int:
@@ -75,16 +76,6 @@ def expand_value(names: list[str], value, key: str) -> list[tuple[str, float]]:
         raise ScenarioError(f"{key}: {len(values)} value(s) for {len(names)} variable(s) "
                             f"({', '.join(names)})")
     return list(zip(names, values))
-
-
-def tick_clock(base: float) -> Callable[[int], float]:
-    """`k -> time of tick k` as the double nearest the exact decimal `k * base`: with
-    base = 0.001 s tick 9 is 0.009, where the product 9 * 0.001 gives 0.009000000000000001."""
-    frac = Fraction(base).limit_denominator(10**9)
-    if float(frac) == base:
-        p, q = frac.numerator, frac.denominator
-        return lambda k: k * p / q            # int / int: correctly rounded
-    return lambda k: k * base
 
 
 def case_parameters(resolved: Resolved, case_name: str, overrides: dict | None = None,
@@ -142,14 +133,21 @@ class _System:
             self.blocks[inst.name] = (len(layout), len(layout) + len(reals))
             self.discrete[inst.name] = [name for _, kind, name in mine if kind != "Real"]
             layout += reals + self.discrete[inst.name]
-        in_blocks = set(layout)
+        in_blocks = set(layout) | set(resolved.aliases)
         layout += [n for n in resolved.recorded if n not in in_blocks]   # reference targets
         self.layout = layout
         self.signal_index = {name: k for k, name in enumerate(layout)}
+        for alias, source in resolved.aliases.items():   # a recorded connected input
+            self.signal_index[alias] = self.signal_index[source]
         self.signals = [0.0] * len(layout)
         self.row_of = _picker([self.signal_index[n] for n in resolved.recorded])
         self.wired: list[_Wired] = []
         self.by_name: dict[str, _Wired] = {}
+        # Jacobi: the values each input connection last delivered, one slot per connection,
+        # and the ticks at which each connection delivers (cosim.master.run_case)
+        self.held: list[float] = []
+        self.held_sources: list[int] = []      # signal slot of each held slot's source
+        self.held_every: list[int] = []        # lcm of source and target step, in ticks
 
     def instantiate(self, make: Callable, fmu_files: dict[str, Path], stop_flag) -> None:
         sc, index = self.resolved.scenario, self.signal_index
@@ -163,6 +161,10 @@ class _System:
                 if dst.startswith(inst.name + "."):
                     w.in_refs += fi.refs([dst.split(".", 1)[1]])
                     w.in_sources.append(index[src])
+                    w.in_held.append(len(self.held_sources))
+                    self.held_sources.append(index[src])
+                    src_every = round(sc.instance(src.split(".", 1)[0]).step / self.base)
+                    self.held_every.append(math.lcm(src_every, w.every))
             for ref in sc.references:
                 if ref.target.startswith(inst.name + "."):
                     w.ref_refs += fi.refs([ref.target.split(".", 1)[1]])
@@ -188,6 +190,53 @@ class _System:
             _read(w, signals)
         for w in self.wired:  # every input now sees every initial output
             _feed(w, signals, 0.0)
+
+    def initialise_jacobi(self, params: dict, stop: float) -> None:
+        """As libcosim's fixed-step algorithm starts a system: every FMU into initialisation
+        mode with its parameters; then, once per FMU, every FMU gets its inputs and gives its
+        outputs, followed by a transfer of all connections; then every FMU leaves
+        initialisation mode with the last transferred inputs, and a last transfer."""
+        self.held = [0.0] * len(self.held_sources)
+        for w in self.wired:
+            w.inst.enter_initialization(0.0, params[w.inst.name], stop)
+        for _ in range(len(self.wired)):
+            for w in self.wired:
+                self._give_inputs(w)
+                _read(w, self.signals)
+            self.transfer_all()
+        for w in self.wired:
+            self._give_inputs(w)
+            w.inst.exit_initialization()
+            _read(w, self.signals)
+        self.transfer_all()
+
+    def transfer_all(self) -> None:
+        signals = self.signals
+        self.held[:] = [signals[s] for s in self.held_sources]
+
+    def transfers(self) -> list[tuple[int, Callable[[list, list], None]]]:
+        """`(every, transfer)`: the connections that deliver every `every` ticks, and a function
+        `transfer(signals, held)` that copies their sources' values into their held slots."""
+        out = []
+        for every in sorted(set(self.held_every)):
+            slots = [k for k, e in enumerate(self.held_every) if e == every]
+            if len(slots) == len(self.held):          # all of them: one list copy
+                pick = _picker(self.held_sources)
+
+                def transfer(signals, held, pick=pick):
+                    held[:] = pick(signals)
+            else:
+                pairs = [(k, self.held_sources[k]) for k in slots]
+
+                def transfer(signals, held, pairs=pairs):
+                    for k, src in pairs:
+                        held[k] = signals[src]
+            out.append((every, transfer))
+        return out
+
+    def _give_inputs(self, w: _Wired) -> None:
+        if w.in_refs:
+            w.inst.set_reals(w.in_refs, [self.held[k] for k in w.in_held])
 
     def close(self) -> None:
         for w in self.wired:
@@ -216,7 +265,8 @@ def run_case(resolved: Resolved, case_name: str, fmu_files: dict[str, Path], out
              parameter_names: Callable[[str], list[str]] | None = None,
              overrides: dict | None = None, stop_time: float | None = None,
              progress: Callable[[float], None] | None = None,
-             instance_factory: Callable | None = None, seed: int | None = None) -> RunOutcome:
+             instance_factory: Callable | None = None, seed: int | None = None,
+             scheme: str | None = None) -> RunOutcome:
     """Run one case of a checked scenario into `out_dir/<case>/`.
 
     `fmu_files` maps instance name to .fmu. `instance_factory(instance, path)` makes the object
@@ -224,6 +274,13 @@ def run_case(resolved: Resolved, case_name: str, fmu_files: dict[str, Path], out
     `cosim.direct.direct_factory()` runs the same slave classes in this process without FMI.
     `seed` replaces the scenario's seed. `parameter_names` is accepted for older callers and
     unused (names expand through `resolved`).
+
+    `scheme` (default: the scenario's) is "gauss-seidel": each due FMU, in the scenario's order,
+    steps on the latest outputs of those before it; or "jacobi", as libcosim's fixed-step
+    algorithm: all due FMUs step on the values the connections delivered after the previous
+    tick, then every connection whose source and target are both at a communication point
+    delivers. A Jacobi system has its reference signals and events in a Signals FMU
+    (`cosim.signal_system.with_signals`), so they reach the FMUs through connections too.
 
     The case folder's `results.csv` and `run.json` of an older run are removed first, so the two
     always describe the same run; `run.json` ends as "completed", "failed" or "interrupted"
@@ -233,6 +290,10 @@ def run_case(resolved: Resolved, case_name: str, fmu_files: dict[str, Path], out
     case = sc.case(case_name)
     stop = stop_time if stop_time is not None else sc.stop_time
     params = case_parameters(resolved, case.name, overrides, seed)   # may raise: nothing written
+    jacobi = (scheme or sc.scheme) == "jacobi"
+    if jacobi and (sc.references or sc.events):
+        raise ScenarioError(f"{sc.path}: scheme jacobi: the reference signals and events must be "
+                            "in a Signals FMU (cosim.signal_system.with_signals)")
     system = _System(resolved)
     n_ticks = ticks_of(stop, system.base, "stop_time")
     record_every = ticks_of(sc.record_step, system.base, "record.step") if sc.record_step else 1
@@ -254,8 +315,12 @@ def run_case(resolved: Resolved, case_name: str, fmu_files: dict[str, Path], out
     with deferred_interrupt() as stop_flag:
         try:
             system.instantiate(instance_factory or _fmu_factory(fmu_files), fmu_files, stop_flag)
-            system.initialise(params, stop)
+            if jacobi:
+                system.initialise_jacobi(params, stop)
+            else:
+                system.initialise(params, stop)
             signals, row_of, by_name = system.signals, system.row_of, system.by_name
+            held, transfers = system.held, system.transfers()
             recorder = CsvRecorder(case_dir / "results.csv", ["time", *resolved.recorded])
             recorder.write_row(0.0, row_of(signals))
             events = list(sc.events)
@@ -263,7 +328,7 @@ def run_case(resolved: Resolved, case_name: str, fmu_files: dict[str, Path], out
             report_every = max(1, n_ticks // 200)
             event_margin = _TICK_TOLERANCE * system.base
             next_event = events[0].time if events else math.inf
-            plan = [_plan(w, system.blocks[w.inst.name]) for w in system.wired]
+            plan = [_plan(w, system.blocks[w.inst.name], jacobi) for w in system.wired]
             write_row = recorder.write_row
             for k in range(n_ticks):
                 if stop_flag.requested:
@@ -278,17 +343,31 @@ def run_case(resolved: Resolved, case_name: str, fmu_files: dict[str, Path], out
                             by_name[inst_name].inst.set(scalar.split(".", 1)[1], v)
                         pending += 1
                     next_event = events[pending].time if pending < len(events) else math.inf
-                for every, h, timed, put, gather, step, get, lo, hi, read_discrete in plan:
-                    if every == 1 or k % every == 0:
-                        for f, slot in timed:
-                            signals[slot] = f(t)
-                        if put is not None:
-                            put(gather(signals))
-                        step(t, h)
-                        if get is not None:
-                            signals[lo:hi] = get()
-                        if read_discrete is not None:
-                            read_discrete(signals)
+                if jacobi:
+                    for every, h, timed, put, gather, step, get, lo, hi, read_discrete in plan:
+                        if every == 1 or k % every == 0:
+                            if put is not None:
+                                put(gather(held))
+                            step(t, h)
+                            if get is not None:
+                                signals[lo:hi] = get()
+                            if read_discrete is not None:
+                                read_discrete(signals)
+                    for every, transfer in transfers:
+                        if every == 1 or (k + 1) % every == 0:
+                            transfer(signals, held)
+                else:
+                    for every, h, timed, put, gather, step, get, lo, hi, read_discrete in plan:
+                        if every == 1 or k % every == 0:
+                            for f, slot in timed:
+                                signals[slot] = f(t)
+                            if put is not None:
+                                put(gather(signals))
+                            step(t, h)
+                            if get is not None:
+                                signals[lo:hi] = get()
+                            if read_discrete is not None:
+                                read_discrete(signals)
                 if (k + 1) % record_every == 0:
                     write_row(time_of(k + 1), row_of(signals))
                 if progress and k % report_every == 0:
@@ -333,10 +412,14 @@ def _picker(indices: list[int]) -> Callable[[list], tuple]:
     return lambda values: ()
 
 
-def _plan(w: _Wired, block: tuple[int, int]) -> tuple:
+def _plan(w: _Wired, block: tuple[int, int], jacobi: bool = False) -> tuple:
     """What the loop needs of one instance, with its FMI calls bound (arrays allocated once).
-    Inputs are set in value-reference order (connected and referenced together)."""
-    pairs = sorted(zip(w.in_refs + w.ref_refs, w.in_sources + w.ref_slots))
+    Inputs are set in value-reference order (connected and referenced together); `gather`
+    picks them from the signal table, or under Jacobi from the held values."""
+    if jacobi:
+        pairs = sorted(zip(w.in_refs, w.in_held))
+    else:
+        pairs = sorted(zip(w.in_refs + w.ref_refs, w.in_sources + w.ref_slots))
     put, step, get = w.inst.bind([r for r, _ in pairs], w.out_refs)
     gather = _picker([s for _, s in pairs]) if pairs else None
     read_discrete = None

@@ -7,6 +7,7 @@ error at the door (exit 2), not a failed run beside older results.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -42,6 +43,7 @@ class RunOptions:
     progress: bool = True
     preflight: bool = True
     isolate: bool = False                # each case in a child process (cosim.isolate)
+    scheme: str | None = None            # "gauss-seidel" / "jacobi"; default the scenario's
 
 
 def fmu_files_for(sc, fmu_dir: Path | None, log=None) -> dict[str, Path]:
@@ -87,18 +89,22 @@ def run(options: RunOptions, log: Callable[[str], None] = print) -> list[RunOutc
     sc = scenario_mod.load(options.scenario)
     if options.seed is not None:
         scenario_mod.check_seed(options.seed, len(sc.instances), "--seed")
+    if options.scheme is not None and options.scheme not in scenario_mod.SCHEMES:
+        raise ScenarioError(f"--scheme = {options.scheme!r}; allowed: "
+                            f"{', '.join(scenario_mod.SCHEMES)}")
     out_dir = Path(options.out_dir or DEFAULT_RESULTS / sc.name)
     resolved, files = prepare(sc, options.fmu_dir, log, options.overrides, options.stop_time)
     cases = [sc.case(c) for c in options.cases] if options.cases else sc.cases
-    for case in cases:   # vector lengths and the like, for every case, before any runs
-        case_parameters(resolved, case.name, options.overrides, options.seed)
+    systems = {case.name: case_system(resolved, files, case.name, options, log)
+               for case in cases}   # every case's parameters checked before any runs
     outcomes: list[RunOutcome] = []
     with deferred_interrupt() as stop_flag:
         if options.preflight:
             for case in cases:
+                system, system_files, overrides, seed = systems[case.name]
                 try:
-                    preflight(resolved, case.name, files, options.overrides, options.stop_time,
-                              seed=options.seed)
+                    preflight(system, case.name, system_files, overrides, options.stop_time,
+                              seed=seed)
                 except FmuError as exc:
                     raise FmuError(f"case {case.name}: {exc} (nothing was run or written)",
                                    exc.instance, exc.status) from None
@@ -109,8 +115,9 @@ def run(options: RunOptions, log: Callable[[str], None] = print) -> list[RunOutc
                             else None)
 
                 def one(case=case, progress=progress):
-                    return run_case(resolved, case.name, files, out_dir, None, options.overrides,
-                                    options.stop_time, progress, seed=options.seed)
+                    system, system_files, overrides, seed = systems[case.name]
+                    return run_case(system, case.name, system_files, out_dir, None, overrides,
+                                    options.stop_time, progress, seed=seed)
                 outcome = run_isolated(out_dir / case.name, one) if options.isolate else one()
                 log(f"{case.name}: {outcome.status}, {outcome.end_time:g} s simulated in "
                     f"{outcome.wall_time:.2f} s wall "
@@ -133,6 +140,26 @@ def run(options: RunOptions, log: Callable[[str], None] = print) -> list[RunOutc
                 if plots:
                     log(f"plots: {', '.join(p.name for p in plots)} in {out_dir}")
     return outcomes
+
+
+def case_system(resolved: Resolved, files: dict, case_name: str, options: RunOptions,
+                log=None) -> tuple[Resolved, dict, dict | None, int | None]:
+    """`(system, fmu files, overrides, seed)` that `run_case` runs for this case: the scenario
+    as it is, or under the Jacobi scheme with its references and events in a Signals FMU
+    (the case's settings, overrides and seed then folded into the system)."""
+    sc = resolved.scenario
+    scheme = options.scheme or sc.scheme
+    case_parameters(resolved, case_name, options.overrides, options.seed)   # raises first
+    if scheme != "jacobi" or not (sc.references or sc.events):
+        return (dataclasses.replace(resolved, scenario=dataclasses.replace(sc, scheme=scheme)),
+                files, options.overrides, options.seed)
+    from cosim.signal_system import SIGNALS, with_signals
+    signals_fmu = build_fmus(options.fmu_dir, names=["signals"], log=log)["signals"]
+    descriptions = {name: read_model_description(str(path)) for name, path in files.items()}
+    system = with_signals(resolved, case_name, descriptions,
+                          read_model_description(str(signals_fmu)), options.overrides,
+                          options.seed)
+    return system, {**files, SIGNALS: signals_fmu}, None, None
 
 
 def write_summary(sc, out_dir: Path, outcomes: list[RunOutcome],

@@ -22,7 +22,9 @@ from cosim.signals import Reference
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 TOP_KEYS = {"base", "name", "description", "stop_time", "seed", "fmus", "init_order", "connections",
-            "references", "events", "cases", "record", "analysis"}
+            "references", "events", "cases", "record", "analysis", "scheme"}
+SCHEMES = ("gauss-seidel", "jacobi")
+SIGNALS_MODEL = "Signals"   # its outputs take the unit of the input they drive
 INSTANCE_KEYS = {"fmu", "step", "parameters"}
 
 
@@ -68,6 +70,7 @@ class Scenario:
     record_step: float | None = None
     analysis: dict = field(default_factory=dict)
     init_order: list[str] = field(default_factory=list)  # default: the order of [fmus]
+    scheme: str = "gauss-seidel"
 
     def instance(self, name: str) -> Instance:
         return next(i for i in self.instances if i.name == name)
@@ -105,7 +108,13 @@ def shipped_names() -> list[str]:
 
 
 def load(name_or_path: str | Path) -> Scenario:
-    """Read a scenario file into a `Scenario` (structure only; see `check` for the FMU side)."""
+    """Read a scenario file (TOML, or an SSP archive: cosim.ssp) into a `Scenario` (structure
+    only; see `check` for the FMU side)."""
+    if Path(name_or_path).suffix == ".ssp":
+        if not Path(name_or_path).is_file():
+            raise ScenarioError(f"{name_or_path}: SSP file does not exist")
+        from cosim.ssp import load_ssp
+        return load_ssp(Path(name_or_path))
     path = resolve_path(name_or_path)
     return parse(_read_with_base(path, []), path)
 
@@ -235,10 +244,13 @@ def parse(data: dict, path: Path) -> Scenario:
     if init_order and sorted(init_order) != sorted(names):
         raise ScenarioError(f"{path}: init_order = {init_order}; allowed: each of "
                             f"{', '.join(names)} exactly once")
+    scheme = data.get("scheme", "gauss-seidel")
+    if scheme not in SCHEMES:
+        raise ScenarioError(f"{path}: scheme = {scheme!r}; allowed: {', '.join(SCHEMES)}")
     return Scenario(str(data.get("name", path.stem)), path, str(data.get("description", "")),
                     stop_time, seed, instances, connections, references, events, cases,
                     list(record.get("variables", [])), record_step, dict(data.get("analysis", {})),
-                    init_order)
+                    init_order, scheme)
 
 
 # -- checks against the model descriptions --------------------------------------------------------
@@ -285,6 +297,7 @@ class Resolved:
     connections: list[tuple[str, str]]   # scalar "inst.var" pairs
     recorded: list[str]                  # scalar "inst.var" names written to results.csv
     variables: dict                      # instance -> {variable name: fmpy ModelVariable}
+    aliases: dict = field(default_factory=dict)   # recorded connected input -> its source
 
     def expand(self, name: str) -> list[str]:
         """Scalar names of "inst.var" (a vector base gives its elements)."""
@@ -347,7 +360,8 @@ def check(scenario: Scenario, descriptions: dict, overrides: dict | None = None,
                 raise ScenarioError(f"{path}: {key}: input {d} is already connected "
                                     f"(from {driven[d]})")
             us, ud = getattr(vs, "unit", None) or "", getattr(vd, "unit", None) or ""
-            if us != ud:
+            if us != ud and not (us == "" and
+                                 descriptions[s.split(".", 1)[0]].modelName == SIGNALS_MODEL):
                 raise ScenarioError(f"{path}: {key}: unit mismatch {s} [{us or '1'}] -> "
                                     f"{d} [{ud or '1'}]")
             driven[d] = s
@@ -430,15 +444,18 @@ def check(scenario: Scenario, descriptions: dict, overrides: dict | None = None,
                                 f" = {stop!r} s is not a whole multiple of fmus.{inst.name}.step "
                                 f"= {inst.step!r} s")
 
-    recorded = []
+    recorded, aliases = [], {}
     for _, d in connections:
         recorded.append(driven[d])
     recorded += [r.target for r in scenario.references]
     for k, name in enumerate(scenario.record):
         for n in expand(f"record.variables[{k}]", name):
-            if var_of(n).causality != "output":
+            if var_of(n).causality == "input" and n in driven:
+                aliases[n] = driven[n]        # the value its connection delivers
+            elif n not in referenced and var_of(n).causality != "output":
                 raise ScenarioError(f"{path}: record.variables[{k}]: {n} is a "
-                                    f"{var_of(n).causality}; allowed: an output")
+                                    f"{var_of(n).causality}; allowed: an output, or an input "
+                                    "that is connected or follows a reference")
             recorded.append(n)
     recorded = list(dict.fromkeys(recorded))  # keep order, drop repeats
-    return Resolved(scenario, connections, recorded, variables)
+    return Resolved(scenario, connections, recorded, variables, aliases)

@@ -6,6 +6,8 @@ import math
 from dataclasses import dataclass
 from functools import cached_property
 
+from fmus.signals import model as signal_model
+
 
 @dataclass(frozen=True)
 class Reference:
@@ -83,13 +85,12 @@ class Reference:
         return (offset, offset + s["amplitude"], offset - s["amplitude"])
 
     def value(self, t: float) -> float:
+        """The signal at `t`: the same functions the Signals FMU computes (fmus/signals/model.py),
+        so a system run with that FMU sees the same values."""
         s = self._s
         if self.kind == "constant":
             return s["value"]
         if self.kind == "step":
-            return s["final"] if t >= s["time"] else s["initial"]
-        offset, start = s.get("offset", 0.0), s.get("start", 0.0)
-        if t < start:
-            return offset
-        phase = math.fmod(t - start, s["period"])
-        return offset + (s["amplitude"] if phase < 0.5 * s["period"] else -s["amplitude"])
+            return signal_model.step(t, s["initial"], s["final"], s["time"])
+        return signal_model.square(t, s["amplitude"], s["period"], s.get("offset", 0.0),
+                                   s.get("start", 0.0))

@@ -1,0 +1,110 @@
+"""SSP export and the Jacobi master: the exported archive is valid SSP 1.0, libcosim (DNV's
+Open Simulation Platform master, in a child process) runs it to the same numbers as
+`cosim run --scheme jacobi`, and our master runs the archive to the same results.csv byte for
+byte."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.results import Results
+
+HOST = Path(__file__).resolve().parent / "ssp_hosts" / "libcosim_run.py"
+
+
+def cosim(*args) -> subprocess.CompletedProcess:
+    proc = subprocess.run([sys.executable, "-m", "cosim.cli", *map(str, args)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    return proc
+
+
+@pytest.fixture(scope="module")
+def fmu_dir(fmu_paths) -> Path:
+    return next(iter(fmu_paths.values())).parent
+
+
+def export(tmp_path, fmu_dir, scenario, stop) -> Path:
+    path = tmp_path / f"{scenario}.ssp"
+    cosim("export-ssp", scenario, "--case", "ftadrc", "--stop-time", stop, "-o", path,
+          "--fmu-dir", fmu_dir)
+    return path
+
+
+def test_export_is_valid_ssp_1_0(tmp_path, fmu_dir):
+    xmlschema = pytest.importorskip("xmlschema")
+    import pyssp_standard
+    schemas = Path(pyssp_standard.__file__).parent / "resources"
+    ssd_schema = xmlschema.XMLSchema(str(schemas / "SystemStructureDescription.xsd"))
+    ssv_schema = xmlschema.XMLSchema(str(schemas / "SystemStructureParameterValues.xsd"))
+    path = export(tmp_path, fmu_dir, "motor_fault", 7.0)
+    with zipfile.ZipFile(path) as z:
+        ssd = z.read("SystemStructure.ssd").decode()
+        assert list(ssd_schema.iter_errors(ssd)) == []
+        ssvs = [n for n in z.namelist() if n.endswith(".ssv")]
+        assert sorted(ssvs) == [f"resources/{n}.ssv" for n in
+                                ("dryden_wind", "ftadrc_controller", "motor_prop", "rigid_body",
+                                 "signals")]
+        for name in ssvs:
+            assert list(ssv_schema.iter_errors(z.read(name).decode())) == [], name
+        signals = z.read("resources/signals.ssv").decode()
+    assert '<osp:FixedStepAlgorithm baseStepSize="0.001"' in ssd
+    assert ssd.count("<ssd:Connection ") == 36            # 31 plant/controller + 5 signals
+    assert ssd.count('<osp:StepSizeHint value="0.001"') == 5
+    # the motor fault: channel 5 drives effectiveness[1], 0.7 from 6.4 s, 1.0 from 32.4 s
+    assert 'endElement="motor_prop" endConnector="effectiveness[1]"' in ssd
+    for text in ('name="event_channel[1]"', '<ssv:Integer value="5"', 'value="6.4"',
+                 'value="0.7"', 'value="32.4"'):
+        assert text in signals
+
+
+def our_jacobi_run(tmp_path, fmu_dir, scenario, stop) -> Path:
+    out = tmp_path / f"jacobi_{scenario}"
+    cosim("run", scenario, "--case", "ftadrc", "--stop-time", stop, "--scheme", "jacobi",
+          "--no-plots", "--out", out, "--fmu-dir", fmu_dir)
+    return out / "ftadrc"
+
+
+@pytest.mark.parametrize("scenario, stop", [("paper_simulation", 5.0), ("motor_fault", 7.0),
+                                            ("wind_damaged_prop", 3.0)])
+def test_libcosim_runs_the_export_to_the_numbers_of_our_jacobi_master(tmp_path, fmu_dir,
+                                                                       scenario, stop):
+    pytest.importorskip("libcosimpy")
+    ssp = export(tmp_path, fmu_dir, scenario, stop)
+    ours = Results(our_jacobi_run(tmp_path, fmu_dir, scenario, stop))
+    names = [c for c in ours.columns if c != "time" and not c.startswith("ftadrc_controller."
+                                                                          "euler_ref")
+             and c != "ftadrc_controller.thrust_ref"]            # inputs: not observable
+    out = tmp_path / "libcosim.json"
+    proc = subprocess.run([sys.executable, str(HOST), str(ssp), str(stop), str(out), *names],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    theirs = json.loads(out.read_text())
+    n = round(stop / 0.001)
+    assert np.array_equal(theirs["time"], ours.time[1:n + 1])
+    worst = {}
+    for name in names:
+        a, b = np.asarray(theirs[name]), ours[name][1:n + 1]
+        worst[name] = float(np.max(np.abs(a - b)) / max(1.0, float(np.max(np.abs(b)))))
+    assert max(np.abs(np.asarray(theirs["rigid_body.euler[1]"])
+                      - ours["rigid_body.euler[1]"][1:n + 1])) <= 1e-9
+    assert max(worst.values()) <= 1e-9, sorted(worst.items(), key=lambda kv: kv[1])[-3:]
+    assert len(worst) == len(ours.columns) - 5     # every column but time and the 4 references
+
+
+def test_our_master_runs_the_exported_ssp_byte_for_byte(tmp_path, fmu_dir):
+    ssp = export(tmp_path, fmu_dir, "motor_fault", 7.0)
+    ours = our_jacobi_run(tmp_path, fmu_dir, "motor_fault", 7.0)
+    out = tmp_path / "from_ssp"
+    cosim("run", ssp, "--no-plots", "--out", out, "--fmu-dir", fmu_dir)
+    assert (out / "ftadrc" / "results.csv").read_bytes() == (ours / "results.csv").read_bytes()
+    res = Results(out / "ftadrc")
+    fault = res["motor_prop.thrust[1]"][res.time.searchsorted(6.45)]
+    healthy = res["motor_prop.thrust[2]"][res.time.searchsorted(6.45)]
+    assert fault < 0.85 * healthy                               # the event travelled along
