@@ -121,6 +121,9 @@ def make_parser() -> argparse.ArgumentParser:
     w.add_argument("out", type=Path, nargs="?", default=Path("results/wind_record.png"))
     w.add_argument("--duration", type=float, default=60.0)
     w.set_defaults(func=cmd_wind_plot)
+
+    from cosim.check.command import add_parser as add_check_parser
+    add_check_parser(sub, _parse_value)
     return p
 
 
