@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import fmus.motor_prop
-from fmu_runner import FmuError, open_fmu
+from cosim.testing import FmuError
 from fmus.common import airframe
 from fmus.motor_prop import bemt, interface, model
 
@@ -26,10 +26,8 @@ def path(fmu_paths):
 
 
 @pytest.fixture
-def fmu(path):
-    f = open_fmu(path, "mp")
-    yield f
-    f.close()
+def fmu(fmu_harness, path):
+    return fmu_harness(path, "mp")   # the plugin's harness, closed after the test
 
 
 
@@ -66,11 +64,11 @@ def test_outputs_valid_after_initialisation(fmu):
 
 
 @pytest.mark.parametrize("bemt_mode", [model.BEMT_FAST, model.BEMT_EXACT])
-def test_static_coefficients_through_the_fmu(path, bemt_mode):
+def test_static_coefficients_through_the_fmu(fmu_harness, path, bemt_mode):
     """Static air, speed ESC, steady state at duty 0.7 and 0.95: T / (rho pi R^2 (Omega R)^2)
     = 1.36e-2 and Q / (rho pi R^3 (Omega R)^2) = 2.028e-3 (Section 2.3, Eq. 13) to 0.2 %
     (measured 1e-12), independent of Omega (ERRATA P4)."""
-    f = open_fmu(path, f"static{bemt_mode}")
+    f = fmu_harness(path, f"static{bemt_mode}")
     try:
         f.init({"bemt_mode": bemt_mode})
         rho_air, R = airframe.AIR_DENSITY, airframe.ROTOR_RADIUS
@@ -156,11 +154,11 @@ def test_nan_duty_is_discarded_with_message_and_state_kept(fmu):
     ("esc_mode", 3, "esc_mode = 3; allowed: <= 1"),
     ("max_substep", 0.0, "max_substep = 0.0; allowed: > 0"),
 ])
-def test_invalid_parameter_is_rejected_with_message(path, name, value, text):
+def test_invalid_parameter_is_rejected_with_message(fmu_harness, path, name, value, text):
     """A negative battery voltage (table bound) or a zero one (model validation): the FMU logs an
     fmi2Error naming the variable in fmi2ExitInitializationMode (the harness does not raise
     there, see fmu_harness), and every doStep afterwards is fmi2Discard, not a crash."""
-    f = open_fmu(path, "bad")
+    f = fmu_harness(path, "bad")
     try:
         with pytest.raises(FmuError) as err:
             f.init({name: value})
@@ -174,12 +172,12 @@ def test_invalid_parameter_is_rejected_with_message(path, name, value, text):
         f.close()
 
 
-def test_communication_step_independence_through_fmu(path):
+def test_communication_step_independence_through_fmu(fmu_harness, path):
     """Constant inputs in wind, max_substep 1e-4: doStep 1e-4 s and 1e-2 s give the same outputs
     after 0.1 s (same sub-step grid: round-off only)."""
     results = []
     for h in (1e-4, 1e-2):
-        f = open_fmu(path, f"mp{h}")
+        f = fmu_harness(path, f"mp{h}")
         f.init({"max_substep": 1e-4})
         f.set_vectors({"duty": [0.9, 0.6, 0.8, 0.7], "wind_ned": [4.0, 3.0, 1.0],
                        "omega": [0.3, 0.0, -0.1]})

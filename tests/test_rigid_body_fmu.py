@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from fmu_runner import FmuError, open_fmu
+from cosim.testing import FmuError
 from fmus.common import mrp
 from fmus.rigid_body import interface
 from fmus.rigid_body.model import RigidBodyModel, RigidBodyParams
@@ -26,10 +26,8 @@ def path(fmu_paths):
 
 
 @pytest.fixture
-def fmu(path):
-    f = open_fmu(path, "rb")
-    yield f
-    f.close()
+def fmu(fmu_harness, path):
+    return fmu_harness(path, "rb")   # the plugin's harness, closed after the test
 
 
 
@@ -94,12 +92,12 @@ def test_fmu_equals_model_bit_for_bit(fmu):
     assert got["rho_meas"] != got["rho"]          # the noise is on
 
 
-def test_communication_step_independence_through_fmu(path):
+def test_communication_step_independence_through_fmu(fmu_harness, path):
     """Constant inputs, 0.2 s: doStep 1e-4 s and 1e-2 s give the same outputs (max_substep
     1e-4: same integration grid, round-off only)."""
     results = []
     for h in (1e-4, 1e-2):
-        f = open_fmu(path, f"rb{h}")
+        f = fmu_harness(path, f"rb{h}")
         f.init({"max_substep": 1e-4, "initial_omega[1]": 1.0, "eccentric_mass": 0.2})
         f.set_vectors(inputs_at(0.3))
         for _ in range(round(0.2 / h)):
@@ -134,11 +132,11 @@ def test_nan_input_is_discarded_with_message_and_state_kept(fmu):
     ("inertia[1]", -0.1, "inertia[1] = -0.1 kg.m2; allowed: >= 0"),
     ("max_substep", 0.0, "max_substep = 0.0 s; allowed: > 0"),
 ])
-def test_invalid_parameter_is_rejected_with_message(path, name, value, text):
+def test_invalid_parameter_is_rejected_with_message(fmu_harness, path, name, value, text):
     """A non-positive inertia: fmi2ExitInitializationMode logs an fmi2Error naming the variable
     (pythonfmu 0.7.0 then returns the call's status without the error; the master reads the
     log); a doStep afterwards is discarded, not a crash."""
-    f = open_fmu(path, "bad")
+    f = fmu_harness(path, "bad")
     try:
         with pytest.raises(FmuError) as err:
             f.init({name: value})
