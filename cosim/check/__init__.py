@@ -109,7 +109,12 @@ def run_checks(path: Path | str, role: str | None = None, start_values: dict | N
     try:
         for name, module, function in plan(role):
             t0 = time.monotonic()
-            out = run_in_child(module, function, (job,), timeout)
+            if name in probes.NEEDS_DETERMINISM and any(
+                    r.name == "determinism" and not r.ok for r in results):
+                out = probes.result(None, "not compared: two runs of the FMU already differ "
+                                          "(see determinism)")
+            else:
+                out = run_in_child(module, function, (job,), timeout)
             r = CheckResult(name, out["status"], out["figure"], time.monotonic() - t0)
             results.append(r)
             if on_result:

@@ -54,11 +54,14 @@ def trajectory(job: dict, h: float, end: float, extra: dict | None = None,
     """Outputs right after initialisation and after each step of `h` up to `end`."""
     inst = open_fmu(job, tag)
     try:
-        moving = {k: v for k, v in job.get("exercise", {}).items() if k in inst.variables}
-        initialise(inst, job, {**moving, **(extra or {})})
+        initialise(inst, job, extra)
         names = real_outputs(inst)
         refs = inst.refs(names)
         rows = [inst.get_reals(refs)]
+        # a role's moving inputs, set after initialisation so that the FMU leaves its start
+        for name, value in job.get("exercise", {}).items():
+            if name in inst.variables:
+                inst.set(name, value)
         for k in range(round(end / h)):
             inst.do_step(k * h, h)
             rows.append(inst.get_reals(refs))
@@ -78,7 +81,12 @@ def _fmt(x: float) -> str:
 # -- the checks -----------------------------------------------------------------------------------
 def check_loads(job, progress) -> dict:
     progress("instantiating")
-    inst = open_fmu(job, "load")
+    try:
+        inst = open_fmu(job, "load")
+    except FmuError:
+        raise
+    except Exception as exc:    # fmpy: no binary for this platform, a library that won't load
+        return result(False, str(exc))
     inst.close()
     return result(True, "instantiated and freed")
 
@@ -310,5 +318,7 @@ def check_metadata(job, progress) -> dict:
                                   else ""))
 
 
-GENERIC = ("loads", "init_finite", "step_size", "determinism", "nan_inputs", "state", "reset",
+GENERIC = ("loads", "init_finite", "determinism", "step_size", "nan_inputs", "state", "reset",
            "metadata")
+# checks that compare two runs: meaningless for an FMU whose two runs already differ
+NEEDS_DETERMINISM = ("step_size", "reset")

@@ -51,33 +51,39 @@ def _installed(role: str) -> bool:
 
 
 @lru_cache(maxsize=None)
-def used_by_scenarios(model_name: str) -> frozenset[str]:
-    """Base names of the variables of `model_name` that the shipped scenarios use."""
+def used_by_scenarios(model_name: str) -> dict[str, frozenset[str]]:
+    """Shipped scenario -> base names of the variables of `model_name` it uses."""
     from cosim.scenario import load, shipped_names
 
-    used: set[str] = set()
+    out = {}
     for name in shipped_names():
         sc = load(name)
         ours = {i.name for i in sc.instances if i.fmu == model_name}
+        if not ours:
+            continue
         refs = [x for pair in sc.connections for x in pair] + list(sc.record)
         refs += [r.target for r in sc.references] + [e.target for e in sc.events]
         refs += [k for c in sc.cases for k in c.parameters]
-        for inst in sc.instances:
-            if inst.name in ours:
-                used.update(inst.parameters)
+        refs += [f"{i.name}.{k}" for i in sc.instances if i.name in ours for k in i.parameters]
+        used = set()
         for ref in refs:
             inst, _, var = ref.partition(".")
             if inst in ours:
                 used.add(var.split("[", 1)[0])
-    return frozenset(used)
+        out[name] = frozenset(used)
+    return out
 
 
 def contract(role: str) -> list[dict]:
-    """The role's variables: name, causality, unit, required."""
+    """The role's variables: name, causality, unit, kind, and `scenarios`, the shipped
+    scenarios that use it; `required` when every one of them does (the core of the role)."""
     table = interface(role)
     used = used_by_scenarios(table.MODEL_NAME)
+    core = frozenset.intersection(*used.values()) if used else frozenset()
     return [{"name": v.name, "causality": v.causality, "unit": v.unit, "kind": v.kind,
-             "required": v.base in used} for v in table.VARIABLES]
+             "required": v.base in core,
+             "scenarios": sorted(s for s, names in used.items() if v.base in names)}
+            for v in table.VARIABLES]
 
 
 def _base_units(md) -> dict[str, dict]:
@@ -137,9 +143,19 @@ def check_contract(job, progress) -> dict:
         if missing:
             parts.append(f"missing {len(missing)} required: {_collapse(missing)}")
         return result(False, f"role {role}: " + "; ".join(parts))
-    extra = f"; optional not offered: {_collapse(missing_optional)}" if missing_optional else ""
-    return result(True, f"role {role}: {n_required} required variables present with the "
-                        f"role's causality and unit{extra}")
+    cannot = {}
+    for name in missing_optional:
+        c = next(c for c in contract(role) if c["name"] == name)
+        for sc in c["scenarios"]:
+            cannot.setdefault(sc, []).append(name)
+    scenarios = sorted(used_by_scenarios(interface(role).MODEL_NAME))
+    runs = [s for s in scenarios if s not in cannot]
+    figure = (f"role {role}: {n_required} core variables present with the role's causality and "
+              f"unit; can stand in for ours in {', '.join(runs) or 'no shipped scenario'}")
+    if cannot:
+        figure += "; not in " + "; ".join(f"{sc} (no {_collapse(names)})"
+                                          for sc, names in sorted(cannot.items()))
+    return result(True, figure)
 
 
 def _collapse(names: list[str]) -> str:
