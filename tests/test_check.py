@@ -149,6 +149,10 @@ def test_exit_status_and_one_line_errors(fmu_file, tmp_path):
     assert run.returncode == 2
     assert "--start-values gain: no variable of that name in StepCounter" in run.stderr
 
+    run = cosim("check", counter, "--as", "imu_ahrs")     # a role whose FMU is not there yet
+    assert run.returncode == 2 and run.stdout == ""
+    assert "--as imu_ahrs: this installation has no fmus/imu_ahrs/interface.py" in run.stderr
+
     gutted = tmp_path / "NoBinary.fmu"
     with zipfile.ZipFile(counter) as src, zipfile.ZipFile(gutted, "w") as dst:
         for item in src.infolist():

@@ -25,6 +25,9 @@ def _context():
 
 
 def _child(conn, module: str, function: str, args: tuple) -> None:
+    import faulthandler
+    faulthandler.disable()   # a crash here is the finding, reported by the parent in one line
+
     def progress(text: str) -> None:
         conn.send(("progress", text))
 
@@ -33,7 +36,8 @@ def _child(conn, module: str, function: str, args: tuple) -> None:
         conn.send(("result", fn(*args, progress=progress)))
     except BaseException as exc:  # the FMU refused a call, or the check broke: a failure
         from cosim.fmu_instance import FmuError
-        text = str(exc) if isinstance(exc, FmuError) else f"the check raised {type(exc).__name__}: {exc}"
+        text = (str(exc) if isinstance(exc, FmuError)
+                else f"the check raised {type(exc).__name__}: {exc}")
         conn.send(("error", text, traceback.format_exc()))
     conn.close()
     # no interpreter teardown: pythonfmu 0.7.0 can corrupt the heap at exit (PythonFMU #228)

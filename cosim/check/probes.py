@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-import fmpy  # noqa: F401  (preloaded by the fork server, so each child starts fast)
+import fmpy
 
 from cosim.fmu_instance import FmuError, FmuInstance
 
@@ -126,11 +126,11 @@ def check_step_size(job, progress) -> dict:
     worst = (0.0, "", 0.0, 0.0, 0.0, 0.0)   # (error / allowed, name, error, allowed, change, t)
     for j, name in enumerate(names):
         column = [row[j] for row in fine]
-        if not all(math.isfinite(x) for x in column + [row[j] for row in coarse]):
-            bad_t = next(i for i, row in enumerate(fine) if not math.isfinite(row[j])) * FINE_STEP \
-                if not all(math.isfinite(x) for x in column) else None
-            where = f" at t = {bad_t:g} s" if bad_t is not None else ""
-            return result(False, f"{name} is not finite{where}")
+        for label, h, rows in (("0.25 ms", FINE_STEP, fine), ("5 ms", COARSE_STEP, coarse)):
+            bad = next((k for k, row in enumerate(rows) if not math.isfinite(row[j])), None)
+            if bad is not None:
+                return result(False, f"{name} = {rows[bad][j]!r} at t = {bad * h:g} s with "
+                                     f"{label} steps")
         change = max((abs(b - a) for a, b in zip(column, column[1:])), default=0.0)
         size = max(abs(x) for x in column)
         allowed = ratio * change + REL_FLOOR * (1.0 + size)

@@ -10,6 +10,7 @@ docs/checking.md lists what each role asks.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import math
 from functools import lru_cache
 

@@ -22,10 +22,19 @@ from pathlib import Path
 
 import pytest
 
-from cosim.testing.build import build_fmu
-from cosim.testing.harness import FmuError, Harness
-
 __all__ = ["FmuError", "Harness", "build_fmu", "resolve"]
+
+
+def __getattr__(name: str):
+    # loaded on first use: every pytest run in an environment with this package loads the
+    # plugin, and most of them never touch an FMU (no fmpy, no pythonfmu import for them)
+    if name in ("FmuError", "Harness"):
+        from cosim.testing import harness
+        return getattr(harness, name)
+    if name == "build_fmu":
+        from cosim.testing.build import build_fmu
+        return build_fmu
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def resolve(source, build_dir: Path, **build) -> Path:
@@ -36,6 +45,7 @@ def resolve(source, build_dir: Path, **build) -> Path:
             raise FileNotFoundError(f"{p}: no such FMU")
         return p
     if p.suffix == ".py":
+        from cosim.testing.build import build_fmu
         return build_fmu(p, build_dir / p.stem, **build)
     from cosim.build import MODEL_NAMES, build_fmus
     folder = {m.lower(): n for n, m in MODEL_NAMES.items()}.get(str(source).lower(), str(source))
@@ -62,6 +72,8 @@ def fmu_file(_cosim_build_dir):
 def fmu_harness(fmu_file):
     """`fmu_harness(source, name=None, **build)` -> a `Harness` over the FMU (call `init`),
     closed after the test."""
+    from cosim.testing.harness import Harness
+
     opened: list[Harness] = []
 
     def open_harness(source, name: str | None = None, **build) -> Harness:
