@@ -45,8 +45,14 @@ def resolve(source, build_dir: Path, **build) -> Path:
             raise FileNotFoundError(f"{p}: no such FMU")
         return p
     if p.suffix == ".py":
+        import hashlib
+        import json
+
         from cosim.testing.build import build_fmu
-        return build_fmu(p, build_dir / p.stem, **build)
+        # one folder per script and build options: the same script built with other units or
+        # flags in the same session must not overwrite an FMU another test holds
+        key = hashlib.sha256(json.dumps(build, sort_keys=True, default=str).encode()).hexdigest()
+        return build_fmu(p, build_dir / f"{p.stem}-{key[:10]}", **build)
     from cosim.build import MODEL_NAMES, build_fmus
     folder = {m.lower(): n for n, m in MODEL_NAMES.items()}.get(str(source).lower(), str(source))
     if folder not in MODEL_NAMES:
