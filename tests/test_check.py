@@ -114,7 +114,7 @@ def test_plain_pythonfmu_fmu_gets_the_generic_checks(fmu_file, tmp_path):
     assert names == [n for n, _, _ in plan(None)][1:]           # "loads" prints no line
     assert all(line.split()[0] == "pass" for line in lines[1:-1])
     assert "restored with fmi2SetFMUstate" in run.stdout
-    assert lines[-1] == "8 checks: 8 passed, 0 failed, 0 skipped"   # with loads
+    assert lines[-1] == "9 checks: 9 passed, 0 failed, 0 skipped"   # with loads
 
     js = cosim("check", path, "--json", "--start-values", "u=2.5")
     assert js.returncode == 0
@@ -123,11 +123,20 @@ def test_plain_pythonfmu_fmu_gets_the_generic_checks(fmu_file, tmp_path):
         "loads", "init_finite"]
 
 
-def test_fmu_without_units_fails_metadata(fmu_file):
-    results = by_name(run_checks(fmu_file(BROKEN / "integrator_fmu.py")))
+def test_raw_pythonfmu_export_fails_metadata_and_validate(tmp_path):
+    """`pythonfmu build` as it comes writes no units and no InitialUnknowns (FMI 2.0 asks for
+    the outputs there): `metadata` and `validate` fail, the dynamic checks pass."""
+    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f",
+                    str(BROKEN / "integrator_fmu.py"), "-d", str(tmp_path)], check=True,
+                   capture_output=True)
+    results = by_name(run_checks(tmp_path / "Integrator.fmu"))
     assert results["metadata"].status == "fail"
     assert "0/2 Real inputs, outputs and parameters with a unit: no variable declares a unit" \
         in results["metadata"].figure
+    assert results["validate"].status == "fail"
+    assert "InitialUnknowns" in results["validate"].figure and "Expected {x}" in \
+        results["validate"].figure
+    assert [n for n, r in results.items() if r.status == "fail"] == ["metadata", "validate"]
 
 
 def test_exit_status_and_one_line_errors(fmu_file, tmp_path):

@@ -318,7 +318,20 @@ def check_metadata(job, progress) -> dict:
                                   else ""))
 
 
+def check_validate(job, progress) -> dict:
+    """fmpy's validation of the archive and its modelDescription.xml against FMI 2.0."""
+    from fmpy.validation import validate_fmu
+
+    problems = validate_fmu(job["path"])
+    if problems:
+        first = " ".join(str(problems[0]).split())
+        if len(first) > 300:
+            first = first[:300] + " ..."
+        return result(False, f"{len(problems)} problem(s) by fmpy's validation; first: {first}")
+    return result(True, "fmpy's validation finds no problem")
+
+
 GENERIC = ("loads", "init_finite", "determinism", "step_size", "nan_inputs", "state", "reset",
-           "metadata")
+           "metadata", "validate")
 # checks that compare two runs: meaningless for an FMU whose two runs already differ
 NEEDS_DETERMINISM = ("step_size", "reset")

@@ -3,7 +3,9 @@
 pythonfmu 0.7.0 writes no units; a role's contract (`cosim check --as`) needs them, so
 `build_fmu(script, units={"thrust": "N", ...})` adds them (a vector base name covers its
 elements) with their SI definitions where this project knows the unit
-(fmus/common/interface.py UNITS). Builds are cached by a digest of everything that goes in.
+(fmus/common/interface.py UNITS). It also lists the outputs as `InitialUnknowns`, which FMI 2.0
+asks for and pythonfmu omits (the `validate` check, fmpy's validation, fails without).
+Builds are cached by a digest of everything that goes in.
 """
 from __future__ import annotations
 
@@ -20,6 +22,7 @@ from typing import Sequence
 
 import pythonfmu
 
+from cosim.model_description import _write_initial_unknowns
 from fmus.common.interface import UNITS
 
 
@@ -57,6 +60,7 @@ def build_fmu(script: Path | str, out_dir: Path | str | None = None,
 
 def _digest(script: Path, files, units, flags) -> str:
     h = hashlib.sha256(pythonfmu.__version__.encode())
+    h.update(Path(__file__).read_bytes())              # this post-processing goes in too
     h.update(json.dumps([sorted((units or {}).items()), list(flags)]).encode())
     for p in [script, *map(Path, files)]:
         for f in sorted(p.rglob("*")) if p.is_dir() else [p]:
@@ -70,15 +74,16 @@ def _copy_with_units(src: Path, dst: Path, units: dict[str, str]) -> None:
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
         for item in zin.infolist():
             data = zin.read(item)
-            if item.filename == "modelDescription.xml" and units:
+            if item.filename == "modelDescription.xml":
                 data = add_units(data, units)
             zout.writestr(item, data)
 
 
 def add_units(xml_text: bytes, units: dict[str, str]) -> bytes:
     """The model description with `unit` on the Real variables named in `units` (by name or
-    vector base name) and a UnitDefinitions entry for each unit used."""
+    vector base name), a UnitDefinitions entry for each unit used, and the InitialUnknowns."""
     root = ET.fromstring(xml_text)
+    _write_initial_unknowns(root, root.find("ModelVariables").findall("ScalarVariable"))
     used: list[str] = []
     matched = set()
     for sv in root.find("ModelVariables").findall("ScalarVariable"):
@@ -106,4 +111,5 @@ def add_units(xml_text: bytes, units: dict[str, str]) -> bytes:
         # FMI 2.0 order: ModelExchange?, CoSimulation?, UnitDefinitions?, ...
         at = max(i for i, c in enumerate(root) if c.tag in ("ModelExchange", "CoSimulation"))
         root.insert(at + 1, defs)
+    ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
