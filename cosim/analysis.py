@@ -1,8 +1,8 @@
 """Metrics of a run, computed from its `results.csv` (pure numpy; no plotting here).
 
-Observer truth (DESIGN.md section 3): with `rho_ddot` from the plant and the commanded `mu` of
+Observer truth (docs/signals.md#observer-truth): with `rho_ddot` from the plant and the commanded `mu` of
 the controller, the lumped disturbance is `Delta_mu = rho_ddot - mu` and the equivalent torque
-`Delta_tau = E_bar^-1 Delta_mu` (Eq. 26), `E_bar^-1 = 4 diag(I_nom) B^T / (1 + s)^2` (ERRATA M4).
+`Delta_tau = E_bar^-1 Delta_mu` (Eq. 26), `E_bar^-1 = 4 diag(I_nom) B^T / (1 + s)^2` (docs/deviations.md#m4).
 """
 from __future__ import annotations
 
@@ -46,7 +46,7 @@ def tracking_error(res: Results, cfg: dict) -> np.ndarray:
 
 
 def e_bar_inverse_apply(rho: np.ndarray, v: np.ndarray, inertia) -> np.ndarray:
-    """Row-wise `E_bar(rho)^-1 v` for (N, 3) arrays, closed form of ERRATA M4."""
+    """Row-wise `E_bar(rho)^-1 v` for (N, 3) arrays, closed form of docs/deviations.md#m4."""
     s = np.einsum("ij,ij->i", rho, rho)
     # B^T v = (1 - s) v - 2 rho x v + 2 rho (rho . v)
     bt_v = ((1.0 - s)[:, None] * v - 2.0 * np.cross(rho, v)
@@ -70,13 +70,15 @@ def observer_error(res: Results, cfg: dict) -> np.ndarray | None:
     return res.vector(cfg["dtau_hat"]) - truth
 
 
-def holding(res: Results, cfg: dict) -> np.ndarray:
+def holding(res: Results, cfg: dict, count_start: bool = True) -> np.ndarray:
     """Mask of the samples at least `hold_after_step` s after the last change of the reference:
-    where the error measures holding an attitude (disturbance rejection), not a step response."""
+    where the error measures holding an attitude (disturbance rejection), not a step response.
+    With `count_start` the start counts as a change (the vehicle starts level whatever the first
+    reference is); without it only real reference steps are left out."""
     t = res.time
     ref = res.vector(cfg["reference"])
-    # the start counts as a change: the vehicle starts level whatever the first reference is
-    changes = np.concatenate((t[:1], t[1:][np.any(np.abs(np.diff(ref, axis=0)) > 1e-12, axis=1)]))
+    steps = t[1:][np.any(np.abs(np.diff(ref, axis=0)) > 1e-12, axis=1)]
+    changes = np.concatenate((t[:1], steps)) if count_start else np.concatenate(([-np.inf], steps))
     last_change = changes[np.searchsorted(changes, t, side="right") - 1]
     return t - last_change >= cfg["hold_after_step"]
 
@@ -125,3 +127,15 @@ def case_metrics(case: str, res: Results, analysis: dict) -> CaseMetrics:
     if f"{cfg['duty']}[1]" in res:
         out["peak_duty"] = float(np.max(res.vector(cfg["duty"], 4)))
     return CaseMetrics(case, out)
+
+
+def metrics_table(metrics: list[CaseMetrics]) -> str:
+    """A fixed-width text table: one row per metric, one column per case."""
+    if not metrics:
+        return ""
+    keys = list(dict.fromkeys(k for m in metrics for k in m.values))
+    lines = [f"{'metric':34s}" + "".join(f"{m.case:>14s}" for m in metrics)]
+    for k in keys:
+        cells = "".join(f"{m.values.get(k, float('nan')):14.4g}" for m in metrics)
+        lines.append(f"{k:34s}{cells}")
+    return "\n".join(lines)
