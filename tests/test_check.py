@@ -154,6 +154,10 @@ def test_exit_status_and_one_line_errors(fmu_file, tmp_path):
     assert run.stderr.strip().splitlines() == [f"error: {not_fmu}: cannot load: File is not a "
                                                "zip file"]
 
+    run = cosim("check", "MotorPrp")
+    assert run.returncode == 2
+    assert run.stderr.startswith("error: MotorPrp: no such file, and unknown FMU 'MotorPrp'")
+
     run = cosim("check", counter, "--start-values", "gain=2")
     assert run.returncode == 2
     assert "--start-values gain: no variable of that name in StepCounter" in run.stderr

@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from cosim.check import DEFAULT_TIMEOUT, ROLES, CheckUsageError, RoleError, run_checks
 
@@ -16,7 +17,7 @@ def add_parser(sub, parse_value) -> None:
                        "child process with a time limit; with --as, also the signals and cheap "
                        "physics of one of this project's roles (docs/checking.md). Exit status: "
                        "0 all passed, 1 a check failed, 2 usage error.")
-    c.add_argument("fmu", help="the .fmu file")
+    c.add_argument("fmu", help="the .fmu file, or one of ours by name (MotorProp, rigid_body, ...)")
     c.add_argument("--as", dest="role", choices=ROLES, metavar="ROLE",
                    help=f"also check the contract of a role: {', '.join(ROLES)}")
     c.add_argument("--start-values", nargs="+", action="extend", default=[], metavar="K=V",
@@ -38,6 +39,13 @@ def _parse_start(item: str, parse_value):
 
 def cmd_check(args) -> int:
     try:
+        if not Path(args.fmu).is_file() and Path(args.fmu).suffix != ".fmu":
+            # one of ours by name (MotorProp, rigid_body, ...), built if stale, as `cosim info`
+            from cosim.info import resolve_fmu
+            try:
+                args.fmu = str(resolve_fmu(args.fmu))
+            except ValueError as exc:
+                raise CheckUsageError(f"{args.fmu}: no such file, and {exc}") from None
         if args.json:
             results = run_checks(args.fmu, args.role, dict(args.start_values), args.timeout)
         else:
