@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pythonfmu
 
-from cosim import model_description
+from cosim import model_description, python_env
 from fmus.common import native
 
 PACKAGE_ROOT = Path(__file__).resolve().parent.parent
@@ -31,6 +31,9 @@ MODEL_NAMES = {"dryden_wind": "DrydenWind", "motor_prop": "MotorProp",
                "rigid_body": "RigidBody", "ftadrc_controller": "FtadrcController"}
 FMU_NAMES = tuple(MODEL_NAMES)
 _STAMP_FILE = ".build-digest.json"
+# The FMU's own binary, which finds the build's Python and forwards to pythonfmu's (issue 16)
+LOADER_SOURCE = Path(__file__).resolve().parent / "fmu_loader.c"
+LOADER_FLAGS = ("-O2", "-shared", "-fPIC", "-Wl,-z,nodelete")
 
 
 @dataclass(frozen=True)
@@ -64,10 +67,13 @@ def source_digest(source: FmuSource) -> str:
     h = hashlib.sha256(pythonfmu.__version__.encode())
     if _kernel_sources(source):
         h.update(f"cc: {native.compiler()}".encode())
+    # the loader is built only with a compiler, and records where this Python is
+    h.update(f"loader cc: {native.compiler()}\n{python_env.describe()}".encode())
     files = [(f"{root.name}/{p.relative_to(root)}", p) for root in source.bundle
              for p in sorted(root.rglob("*"))
              if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc"]
-    files += [(p.name, p) for p in (source.script, Path(__file__), Path(model_description.__file__))]
+    files += [(p.name, p) for p in (source.script, Path(__file__), Path(model_description.__file__),
+                                    Path(python_env.__file__), LOADER_SOURCE)]
     for label, p in files:
         h.update(label.encode())
         h.update(p.read_bytes())
@@ -96,7 +102,9 @@ def build_one(source: FmuSource, out_dir: Path, force: bool = False) -> tuple[Pa
         built = Path(tmp) / f"{source.model_name}.fmu"
         if run.returncode != 0 or not built.exists():
             raise RuntimeError(f"building {source.name} failed:\n{run.stdout}\n{run.stderr}")
-        _annotate_archive(built, target, source.interface, _compiled_kernels(source, Path(tmp)))
+        extra = {**_compiled_kernels(source, Path(tmp)),
+                 **_loader(source.model_name, Path(tmp))}
+        _annotate_archive(built, target, source.interface, extra)
 
     stamps[source.name] = digest
     stamps_path.write_text(json.dumps(stamps, indent=1, sort_keys=True))
@@ -124,13 +132,40 @@ def _compiled_kernels(source: FmuSource, tmp: Path) -> dict[str, Path]:
     return out
 
 
+def _loader(model_identifier: str, tmp: Path) -> dict[str, Path]:
+    """The FMU's own `binaries/linux64/<id>.so` (cosim/fmu_loader.c) and the file naming this
+    Python (cosim/python_env.py); pythonfmu's library then goes beside it as `<id>_pythonfmu.so`.
+    Empty without a C compiler or a shared libpython: the FMU is then pythonfmu's as built,
+    which runs in Python hosts only."""
+    cc, env_text = native.compiler(), python_env.describe()
+    if cc is None or env_text is None or not sys.platform.startswith("linux"):
+        return {}
+    lib = tmp / "loader" / f"{model_identifier}.so"
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    cmd = [*cc.split(), *LOADER_FLAGS, "-o", str(lib), str(LOADER_SOURCE), "-ldl", "-lpthread"]
+    run = subprocess.run(cmd, capture_output=True, text=True)
+    if run.returncode != 0:
+        raise RuntimeError(f"compiling {LOADER_SOURCE} failed ({' '.join(cmd)}):\n{run.stderr}")
+    env_file = tmp / "loader" / python_env.FILE_NAME
+    env_file.write_text(env_text)
+    return {f"binaries/linux64/{model_identifier}.so": lib,
+            f"resources/{python_env.FILE_NAME}": env_file}
+
+
 def _annotate_archive(built: Path, target: Path, interface, extra: dict[str, Path]) -> None:
     """Copy the archive with its modelDescription.xml annotated from the variable table, and
-    the `extra` files added (archive name -> file)."""
+    the `extra` files added (archive name -> file). Only the linux64 binaries are kept (the
+    platform built and tested here); pythonfmu's library is renamed `<id>_pythonfmu.so` when
+    `extra` brings a loader of that name."""
     partial = target.with_name(f"{target.name}.{os.getpid()}.part")   # two builds at once
     with zipfile.ZipFile(built) as src, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
         for item in src.infolist():
+            if item.filename.startswith("binaries/") and \
+                    not item.filename.startswith("binaries/linux64/"):
+                continue
             data = src.read(item)
+            if item.filename in extra and item.filename.startswith("binaries/"):
+                item.filename = item.filename[:-len(".so")] + "_pythonfmu.so"
             if item.filename == "modelDescription.xml":
                 data = model_description.annotate(data, interface.VARIABLES, interface.DESCRIPTION)
             dst.writestr(item, data)
@@ -145,7 +180,9 @@ def build_fmus(out_dir: Path | str = DEFAULT_OUT, names=None, force: bool = Fals
     out_dir = Path(out_dir)
     if log and native.compiler() is None:
         log("no C compiler found ($CC, cc, gcc): the FMUs will run the Python models "
-            "(the same results, slower)")
+            "(the same results, slower), and in Python hosts only")
+    elif log and python_env.describe() is None:
+        log(f"{sys.executable} has no shared libpython: the FMUs will run in Python hosts only")
     paths = {}
     for name in names or FMU_NAMES:
         path, rebuilt = build_one(project_source(name), out_dir, force)

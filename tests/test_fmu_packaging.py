@@ -3,7 +3,7 @@
 Issue 2: `fmpy validate` finds no problem; each FMU loads in a fresh process with nothing of
 this checkout importable, initialises with valid outputs, steps and terminates, also when the
 FMUs are loaded one after another and each unzipped folder is deleted when freed (as libcosim
-does, DESIGN.md section 1); and each runs in a C host that dlopens its binary.
+does, DESIGN.md section 1). The C host: tests/test_fmu_c_host.py.
 """
 from __future__ import annotations
 
@@ -12,7 +12,6 @@ import math
 import shutil
 import subprocess
 import sys
-import sysconfig
 import textwrap
 import zipfile
 from pathlib import Path
@@ -148,54 +147,6 @@ def test_fmu_in_a_python_host_runs_its_bundled_code_and_leaves_the_host_alone(fm
         fmu.close()
     after = {n: m for n, m in sys.modules.items() if n.split(".")[0] == "fmus"}
     assert after == before
-
-
-@pytest.fixture(scope="module")
-def c_host(tmp_path_factory) -> Path:
-    if shutil.which("gcc") is None:
-        pytest.fail("gcc is needed for the C host test (issue 2)")
-    exe = tmp_path_factory.mktemp("c_host") / "fmu_host"
-    subprocess.run(["gcc", "-O1", "-o", str(exe), str(CHECKOUT / "tests/c_host/fmu_host.c"),
-                    "-ldl"], check=True)
-    return exe
-
-
-def host_environment() -> dict:
-    """ERRATA F5: preload the shared libpython and point the embedded interpreter at numpy."""
-    import os
-    libpython = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
-    site = sysconfig.get_paths()["purelib"]
-    return {**os.environ, "LD_PRELOAD": str(libpython), "PYTHONHOME": sys.base_prefix,
-            "PYTHONPATH": site, "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
-
-
-@pytest.mark.parametrize("name", FMU_NAMES)
-def test_runs_in_a_c_host_with_the_same_values_as_fmpy(fmu_paths, c_host, tmp_path, name):
-    """100 doSteps of 1 ms in C give the outputs fmpy gets for the same calls (bit for bit)."""
-    path = fmu_paths[name]
-    md = read_model_description(str(path))
-    outs = [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
-    unzip = Path(extract(str(path), unzipdir=str(tmp_path / "unzipped")))
-    binary = unzip / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
-    cmd = [str(c_host), str(binary), md.coSimulation.modelIdentifier, md.guid,
-           (unzip / "resources").as_uri(), "100", "0.001", *[str(v.valueReference) for v in outs]]
-    proc = subprocess.run(cmd, capture_output=True, text=True, env=host_environment(),
-                          cwd=str(tmp_path), timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    c_values = {int(a): float(b) for a, b in (line.split() for line in proc.stdout.splitlines())}
-
-    fmu = open_fmu(path, "host")
-    try:
-        fmu.init()
-        for _ in range(100):
-            fmu.step(0.001)
-        py_values = {v.valueReference: fmu.get(v.name) for v in outs}
-    finally:
-        fmu.close()
-    assert len(c_values) == len(outs)
-    for v in outs:
-        assert math.isfinite(c_values[v.valueReference]), v.name
-        assert c_values[v.valueReference] == py_values[v.valueReference], v.name
 
 
 def test_cosim_info_lists_causality_unit_start_and_description(fmu_paths):
