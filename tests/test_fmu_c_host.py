@@ -113,6 +113,26 @@ def test_several_fmus_and_two_instances_of_one_in_one_process(fmu_paths, c_host,
         assert got[i] == fmpy_values(fmu_paths[name], refs), f"instance {i} ({name})"
 
 
+def test_exit_reads_no_freed_memory_in_pythonfmus_teardown(c_host, unzipped, tmp_path):
+    """The status-0 exits above could be luck of the heap layout: pythonfmu's library alone
+    reads freed memory in `finalizePythonInterpreter` from `_dl_fini` (its static PyState
+    pointer, already destroyed), which aborts only some processes. Under valgrind that read is
+    always seen; through the loader it must not happen (docs/fmu_hosts.md, "Clean exit")."""
+    valgrind = shutil.which("valgrind")
+    if valgrind is None:
+        pytest.skip("valgrind is not installed (apt-get install valgrind)")
+    log = tmp_path / "valgrind.txt"
+    args = instance_args(unzipped, "dryden_wind")
+    cmd = ["env", "-i", "PYTHONMALLOC=malloc", valgrind, "--leak-check=no",
+           "--undef-value-errors=no", f"--log-file={log}", str(c_host), "1", repr(H), *args]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd="/", timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    text = log.read_text()
+    assert "ERROR SUMMARY" in text                     # valgrind ran to the end
+    stacks = [chunk.split("Address")[0] for chunk in text.split("Invalid ")[1:]]
+    assert [s for s in stacks if "finalizePythonInterpreter" in s or "onLibraryUnload" in s] == []
+
+
 def test_python_env_file_names_this_python(unzipped):
     """resources/python_env.txt is what cosim.python_env writes for the building interpreter."""
     for name in FMU_NAMES:
