@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import importlib.metadata
 import json
 import os
 import subprocess
@@ -54,6 +55,14 @@ class FmuSource:
         return self.interface.MODEL_NAME
 
 
+def fmu_version() -> str:
+    """The `version` written into every modelDescription: this package's version."""
+    try:
+        return importlib.metadata.version("quadrotor-cosim")
+    except importlib.metadata.PackageNotFoundError:   # a checkout used without installing
+        return "0+unknown"
+
+
 def project_source(name: str) -> FmuSource:
     if name not in FMU_NAMES:
         raise ValueError(f"unknown FMU {name!r}; known: {', '.join(FMU_NAMES)}")
@@ -64,7 +73,7 @@ def project_source(name: str) -> FmuSource:
 def source_digest(source: FmuSource) -> str:
     """Digest of everything that goes into an FMU: bundled files, script, build code, pythonfmu,
     and whether a C compiler is there to build its kernels."""
-    h = hashlib.sha256(pythonfmu.__version__.encode())
+    h = hashlib.sha256(f"{pythonfmu.__version__} {fmu_version()}".encode())
     if _kernel_sources(source):
         h.update(f"cc: {native.compiler()}".encode())
     # the loader is built only with a compiler, and records where this Python is
@@ -167,7 +176,8 @@ def _annotate_archive(built: Path, target: Path, interface, extra: dict[str, Pat
             if item.filename in extra and item.filename.startswith("binaries/"):
                 item.filename = item.filename[:-len(".so")] + "_pythonfmu.so"
             if item.filename == "modelDescription.xml":
-                data = model_description.annotate(data, interface.VARIABLES, interface.DESCRIPTION)
+                data = model_description.annotate(data, interface.VARIABLES, interface.DESCRIPTION,
+                                                  version=fmu_version())
             dst.writestr(item, data)
         for name, path in extra.items():
             dst.write(path, name)

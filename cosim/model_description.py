@@ -1,7 +1,8 @@
 """Post-processing of the `modelDescription.xml` that pythonfmu writes (ERRATA F1).
 
 pythonfmu 0.7.0 writes neither units, bounds nor `InitialUnknowns`. The variable table of the
-FMU (its `interface.py`) is the single source of those; this module writes them into the XML.
+FMU (its `interface.py`) is the single source of those; this module writes them into the XML,
+with the `ModelStructure` dependencies, a `DefaultExperiment` and the FMU's `version`.
 """
 from __future__ import annotations
 
@@ -11,16 +12,22 @@ from typing import Sequence
 from fmus.common.interface import UNITS, Variable, by_name
 
 _BASE_UNIT_KEYS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
+# The paper's simulation: 30 s with the 1 ms communication step of the plant (docs/fmu_hosts.md)
+DEFAULT_EXPERIMENT = {"startTime": 0.0, "stopTime": 30.0, "stepSize": 0.001}
 
 
 def _fmt(x: float) -> str:
     return f"{x:.16g}"
 
 
-def annotate(xml_text: bytes, variables: Sequence[Variable], model_description: str) -> bytes:
-    """Return the model description with units, bounds, descriptions and InitialUnknowns."""
+def annotate(xml_text: bytes, variables: Sequence[Variable], model_description: str,
+             version: str | None = None) -> bytes:
+    """Return the model description with units, bounds, descriptions, ModelStructure
+    dependencies, a DefaultExperiment and (if given) the FMU's `version`."""
     root = ET.fromstring(xml_text)
     root.set("description", model_description)
+    if version is not None:
+        root.set("version", version)
     table = by_name(variables)
 
     scalars = root.find("ModelVariables").findall("ScalarVariable")
@@ -44,7 +51,8 @@ def annotate(xml_text: bytes, variables: Sequence[Variable], model_description: 
             typed.set("max", _fmt(v.max) if v.kind == "Real" else str(int(v.max)))
 
     _insert_unit_definitions(root, used_units)
-    _write_initial_unknowns(root, scalars)
+    _insert_default_experiment(root)
+    _write_model_structure(root, scalars)
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
@@ -66,13 +74,41 @@ def _insert_unit_definitions(root: ET.Element, units: list[str]) -> None:
     root.insert(position + 1, defs)
 
 
-def _write_initial_unknowns(root: ET.Element, scalars: list[ET.Element]) -> None:
-    """Outputs (initial = calculated by default) are the initial unknowns of a co-simulation FMU."""
+def _insert_default_experiment(root: ET.Element) -> None:
+    for old in root.findall("DefaultExperiment"):
+        root.remove(old)
+    experiment = ET.Element("DefaultExperiment", {k: _fmt(v) for k, v in DEFAULT_EXPERIMENT.items()})
+    # FMI 2.0 schema order: ..., LogCategories?, DefaultExperiment?, VendorAnnotations?,
+    # ModelVariables, ModelStructure
+    position = next(i for i, child in enumerate(root)
+                    if child.tag in ("VendorAnnotations", "ModelVariables"))
+    root.insert(position, experiment)
+
+
+def _write_model_structure(root: ET.Element, scalars: list[ET.Element]) -> None:
+    """Outputs and InitialUnknowns, each with its `dependencies` (FMI 2.0 section 2.2.8).
+
+    Outputs: empty. A co-simulation output of ours changes only in fmi2DoStep (and in
+    fmi2ExitInitializationMode), never when an input is set (fmus/common/fmu_harness.py), so
+    it does not depend on the inputs at the same communication point: no direct feedthrough,
+    hence no algebraic loop for a host. InitialUnknowns: the outputs (initial = calculated by
+    default), each depending on every input and parameter, since `setup_model` may compute an
+    initial output from any of them (conservative; a host then orders the initialisation
+    correctly, at worst iterating once)."""
     structure = root.find("ModelStructure")
-    for old in structure.findall("InitialUnknowns"):
+    for old in structure.findall("Outputs") + structure.findall("InitialUnknowns"):
         structure.remove(old)
-    outputs = [str(i + 1) for i, sv in enumerate(scalars) if sv.get("causality") == "output"]
+    index = {sv.get("causality"): [] for sv in scalars}
+    for i, sv in enumerate(scalars):
+        index[sv.get("causality")].append(str(i + 1))
+    outputs = index.get("output", [])
+    knowns = sorted(index.get("input", []) + index.get("parameter", []), key=int)
     if outputs:
+        # schema order: Outputs?, Derivatives?, InitialUnknowns?
+        out = ET.Element("Outputs")
+        for i in outputs:
+            ET.SubElement(out, "Unknown", index=i, dependencies="")
+        structure.insert(0, out)
         unknowns = ET.SubElement(structure, "InitialUnknowns")
-        for index in outputs:
-            ET.SubElement(unknowns, "Unknown", index=index)
+        for i in outputs:
+            ET.SubElement(unknowns, "Unknown", index=i, dependencies=" ".join(knowns))
