@@ -50,6 +50,10 @@ def annotate(xml_text: bytes, variables: Sequence[Variable], model_description: 
         if v.max is not None:
             typed.set("max", _fmt(v.max) if v.kind == "Real" else str(int(v.max)))
 
+    # fmus/common/fmu_harness.py implements pythonfmu's state hooks (fmus/common/fmu_state.py)
+    cosim = root.find("CoSimulation")
+    cosim.set("canGetAndSetFMUstate", "true")
+    cosim.set("canSerializeFMUstate", "true")
     _insert_unit_definitions(root, used_units)
     _insert_default_experiment(root)
     _write_model_structure(root, scalars)

@@ -51,6 +51,7 @@ from typing import Any, Sequence
 from pythonfmu import Fmi2Causality, Fmi2Slave, Integer, Real
 from pythonfmu.enums import Fmi2Status, Fmi2Variability
 
+from fmus.common import fmu_state
 from fmus.common.interface import Variable, groups
 
 
@@ -209,6 +210,23 @@ class TableSlave(Fmi2Slave):
         if len(self._accessors) < 256:          # a host asking for ever new lists: no cache
             self._accessors[key] = acc
         return acc
+
+    # FMU state (fmi2GetFMUstate ... fmi2DeSerializeFMUstate; pythonfmu calls these four): the
+    # whole instance but its FMI session, structure rebuilt from the parameters where bytes
+    # are set into another instance (fmus/common/fmu_state.py).
+    def _get_fmu_state(self):
+        return fmu_state.snapshot(fmu_state.state_root(self))
+
+    def _set_fmu_state(self, state):
+        fmu_state.restore(self, state, self.setup_model)
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        return bytes(state) if isinstance(state, (bytes, bytearray)) else fmu_state.to_bytes(state)
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes) -> bytes:
+        return bytes(data)         # decoded by _set_fmu_state, which has the instance
 
     def _input_problem(self, t: float) -> str | None:
         """What is wrong with the inputs (the first non-finite one), or None.
