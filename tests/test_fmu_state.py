@@ -4,11 +4,16 @@ For each FMU, mid-run, with its inputs varying every step and wind and noise on 
 turbulence, RigidBody sensor noise, MotorProp wind input): `fmi2GetFMUstate` at t1, run to t2,
 `fmi2SetFMUstate` back, run to t2 again: the same outputs at every step, bit for bit; and the
 state serialized at t1 (`fmi2SerializeFMUstate`), deserialized into a fresh instance that was
-never initialised, run to t2: the same again.
+never initialised, run to t2: the same again, in this process and in another one.
 """
 from __future__ import annotations
 
+import json
 import math
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
 
 import pytest
 from fmpy import extract, read_model_description
@@ -23,62 +28,115 @@ PARAMETERS = {"dryden_wind": {"W20": 15.0},
 H, K1, K2 = 1e-3, 100, 200
 
 
-@pytest.mark.parametrize("name", FMU_NAMES)
-def test_state_set_back_and_deserialized_into_a_fresh_instance_repeats_the_run(
-        fmu_paths, tmp_path, name):
-    md = read_model_description(str(fmu_paths[name]))
-    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
-    unzip = extract(str(fmu_paths[name]), unzipdir=str(tmp_path / "fmu"))
-    by_name = {v.name: v for v in md.modelVariables}
-    outputs = [v.valueReference for v in md.modelVariables
-               if v.causality == "output" and v.type == "Real"]
-    inputs = [v for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
+class Fmu:
+    """One FMU unzipped, with the run of the tests: inputs = start + 0.01 sin(7 t + j)."""
 
-    def instance(label):
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
-                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=label)
+    def __init__(self, path, unzip_dir):
+        self.md = read_model_description(str(path))
+        self.unzip = extract(str(path), unzipdir=str(unzip_dir))
+        self.by_name = {v.name: v for v in self.md.modelVariables}
+        self.outputs = [v.valueReference for v in self.md.modelVariables
+                        if v.causality == "output" and v.type == "Real"]
+        self.inputs = [v for v in self.md.modelVariables
+                       if v.causality == "input" and v.type == "Real"]
+
+    def instance(self, label):
+        fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip,
+                        modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=label)
         fmu.instantiate()
         return fmu
 
-    def run(fmu, k0, k1):
-        """Steps k0..k1-1; inputs = start + 0.01 sin(7 t + j); outputs after each step."""
+    def initialized(self, label, parameters):
+        fmu = self.instance(label)
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        for key, value in parameters.items():
+            fmu.setReal([self.by_name[key].valueReference], [value])
+        fmu.exitInitializationMode()
+        return fmu
+
+    def run(self, fmu, k0, k1):
+        """Steps k0..k1-1; the outputs after each step."""
         rows = []
         for k in range(k0, k1):
             t = k * H
-            if inputs:
-                fmu.setReal([v.valueReference for v in inputs],
+            if self.inputs:
+                fmu.setReal([v.valueReference for v in self.inputs],
                             [float(v.start) + 0.01 * math.sin(7 * t + j)
-                             for j, v in enumerate(inputs)])
+                             for j, v in enumerate(self.inputs)])
             fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
-            rows.append(fmu.getReal(outputs))
+            rows.append(fmu.getReal(self.outputs))
         return rows
 
-    a = instance("original")
-    a.setupExperiment(startTime=0.0)
-    a.enterInitializationMode()
-    for key, value in PARAMETERS[name].items():
-        a.setReal([by_name[key].valueReference], [value])
-    a.exitInitializationMode()
-    run(a, 0, K1)
+
+def close(fmu, state):
+    fmu.freeFMUstate(state)
+    fmu.terminate()
+    fmu.freeInstance()
+
+
+@pytest.mark.parametrize("name", FMU_NAMES)
+def test_state_set_back_and_deserialized_into_a_fresh_instance_repeats_the_run(
+        fmu_paths, tmp_path, name):
+    f = Fmu(fmu_paths[name], tmp_path / "fmu")
+    assert f.md.coSimulation.canGetAndSetFMUstate and f.md.coSimulation.canSerializeFMUstate
+    a = f.initialized("original", PARAMETERS[name])
+    f.run(a, 0, K1)
     state = a.getFMUstate()
     serialized = a.serializeFMUstate(state)
-    first = run(a, K1, K2)
+    first = f.run(a, K1, K2)
     a.setFMUstate(state)
-    again = run(a, K1, K2)
+    again = f.run(a, K1, K2)
     a.setFMUstate(state)                     # a state can be set more than once
-    third = run(a, K1, K2)
+    third = f.run(a, K1, K2)
 
-    b = instance("fresh")
+    b = f.instance("fresh")
     restored = b.deSerializeFMUstate(serialized)
     b.setFMUstate(restored)
-    fresh = run(b, K1, K2)
-    for fmu, s in ((a, state), (b, restored)):
-        fmu.freeFMUstate(s)
-        fmu.terminate()
-        fmu.freeInstance()
+    fresh = f.run(b, K1, K2)
+    close(a, state)
+    close(b, restored)
 
     assert first[0] != first[-1]             # the outputs move: the comparisons mean something
     assert again == first
     assert third == first
     assert fresh == first
 
+
+OTHER_PROCESS = textwrap.dedent("""
+    import json, pathlib, sys
+    sys.path.insert(0, {tests!r})
+    from test_fmu_state import Fmu, K1, K2, close
+    out = {{}}
+    for name, path in {paths!r}.items():
+        f = Fmu(path, pathlib.Path({tmp!r}) / ("other_" + name))
+        b = f.instance("other_process")
+        state = b.deSerializeFMUstate(pathlib.Path({tmp!r}, name + ".state").read_bytes())
+        b.setFMUstate(state)
+        out[name] = f.run(b, K1, K2)
+        close(b, state)
+    print(json.dumps(out))
+""")
+
+
+def test_state_serialized_here_runs_on_in_another_process(fmu_paths, tmp_path):
+    """Bytes from fmi2SerializeFMUstate, into a fresh instance of the FMU unzipped elsewhere in
+    a new process: the same rows (json writes the shortest repr of each double, so == is bit
+    for bit)."""
+    expected = {}
+    for name in FMU_NAMES:
+        f = Fmu(fmu_paths[name], tmp_path / name)
+        a = f.initialized("original", PARAMETERS[name])
+        f.run(a, 0, K1)
+        state = a.getFMUstate()
+        (tmp_path / f"{name}.state").write_bytes(a.serializeFMUstate(state))
+        expected[name] = f.run(a, K1, K2)
+        close(a, state)
+    script = OTHER_PROCESS.format(tests=str(Path(__file__).parent),
+                                  paths={n: str(fmu_paths[n]) for n in FMU_NAMES},
+                                  tmp=str(tmp_path))
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=300, cwd=str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    got = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert got == expected
