@@ -24,7 +24,10 @@ from cosim.build import FMU_NAMES
 # wind and noise on; the rest at their defaults
 PARAMETERS = {"dryden_wind": {"W20": 15.0},
               "rigid_body": {"attitude_noise_std": 1e-3, "rate_noise_std": 1e-2},
-              "motor_prop": {}, "ftadrc_controller": {}}
+              "motor_prop": {}, "ftadrc_controller": {},
+              # a square wave and a timed setting inside the rerun window (0.1-0.2 s)
+              "signals": {"kind[1]": 1, "amplitude[1]": 1.0, "period[1]": 0.03,
+                          "event_channel[1]": 2, "event_time[1]": 0.15, "event_value[1]": 3.0}}
 H, K1, K2 = 1e-3, 100, 200
 
 
@@ -51,7 +54,11 @@ class Fmu:
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
         for key, value in parameters.items():
-            fmu.setReal([self.by_name[key].valueReference], [value])
+            v = self.by_name[key]
+            if v.type == "Integer":
+                fmu.setInteger([v.valueReference], [value])
+            else:
+                fmu.setReal([v.valueReference], [value])
         fmu.exitInitializationMode()
         return fmu
 

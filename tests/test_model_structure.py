@@ -41,7 +41,8 @@ def test_outputs_declare_no_dependency_and_initial_unknowns_every_input_and_para
     assert {u.get("dependencies") for u in initial} == {knowns}
 
 
-@pytest.mark.parametrize("name", [n for n in FMU_NAMES if n != "dryden_wind"])  # it has no inputs
+@pytest.mark.parametrize("name", [n for n in FMU_NAMES
+                                  if n not in ("dryden_wind", "signals")])  # they have no inputs
 def test_setting_inputs_changes_no_output_until_the_next_do_step(fmu_paths, name):
     """What the empty Outputs dependencies declare: after a step, every Real input set to
     another value leaves every output bit-identical; the next fmi2DoStep then uses them (some
