@@ -116,3 +116,16 @@ def _write_model_structure(root: ET.Element, scalars: list[ET.Element]) -> None:
         unknowns = ET.SubElement(structure, "InitialUnknowns")
         for i in outputs:
             ET.SubElement(unknowns, "Unknown", index=i, dependencies=" ".join(knowns))
+
+
+def write_initial_unknowns(root: ET.Element, scalars: list[ET.Element]) -> None:
+    """Outputs (initial = calculated by default) are the initial unknowns of a co-simulation FMU;
+    no claim on their dependencies (for an FMU whose feedthrough we do not know: cosim.testing)."""
+    structure = root.find("ModelStructure")
+    for old in structure.findall("InitialUnknowns"):
+        structure.remove(old)
+    outputs = [str(i + 1) for i, sv in enumerate(scalars) if sv.get("causality") == "output"]
+    if outputs:
+        unknowns = ET.SubElement(structure, "InitialUnknowns")
+        for index in outputs:
+            ET.SubElement(unknowns, "Unknown", index=index)

@@ -46,14 +46,14 @@ def cosim(*args) -> subprocess.CompletedProcess:
 
 @pytest.mark.parametrize("folder", sorted(ROLE_OF))
 def test_our_fmus_pass_their_role(fmu_paths, folder):
-    """Every check passes or is skipped for a stated reason (no FMU state declared: pythonfmu
-    0.7.0 defaults canGetAndSetFMUstate to false), and the role's contract and physics pass."""
+    """Every check passes or is skipped for a stated reason, and the role's contract and
+    physics pass; the FMU state round trip passes (our FMUs declare canGetAndSetFMUstate)."""
     results = by_name(run_checks(fmu_paths[folder], role=ROLE_OF[folder]))
     assert list(results) == [name for name, _, _ in plan(ROLE_OF[folder])]
     failed = {n: r.figure for n, r in results.items() if r.status == "fail"}
     assert failed == {}
     assert results["contract"].status == results["physics"].status == "pass"
-    assert results["state"].status == "skip" and "canGetAndSetFMUstate" in results["state"].figure
+    assert results["state"].status == "pass", results["state"].figure
     assert "can stand in for ours in eccentric_mass, motor_fault, paper_simulation, " \
            "wind_damaged_prop" in results["contract"].figure
     if folder == "motor_prop":

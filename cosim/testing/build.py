@@ -22,7 +22,7 @@ from typing import Sequence
 
 import pythonfmu
 
-from cosim.model_description import _write_initial_unknowns
+from cosim.model_description import write_initial_unknowns
 from fmus.common.interface import UNITS
 
 
@@ -83,7 +83,7 @@ def add_units(xml_text: bytes, units: dict[str, str]) -> bytes:
     """The model description with `unit` on the Real variables named in `units` (by name or
     vector base name), a UnitDefinitions entry for each unit used, and the InitialUnknowns."""
     root = ET.fromstring(xml_text)
-    _write_initial_unknowns(root, root.find("ModelVariables").findall("ScalarVariable"))
+    write_initial_unknowns(root, root.find("ModelVariables").findall("ScalarVariable"))
     used: list[str] = []
     matched = set()
     for sv in root.find("ModelVariables").findall("ScalarVariable"):
