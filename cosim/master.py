@@ -320,7 +320,9 @@ def run_case(resolved: Resolved, case_name: str, fmu_files: dict[str, Path], out
             else:
                 system.initialise(params, stop)
             signals, row_of, by_name = system.signals, system.row_of, system.by_name
-            held, transfers = system.held, system.transfers()
+            # Gauss-Seidel: inputs read the latest outputs; Jacobi: what was last delivered
+            held, transfers = system.held, system.transfers() if jacobi else []
+            inputs = held if jacobi else signals
             recorder = CsvRecorder(case_dir / "results.csv", ["time", *resolved.recorded])
             recorder.write_row(0.0, row_of(signals))
             events = list(sc.events)
@@ -343,31 +345,20 @@ def run_case(resolved: Resolved, case_name: str, fmu_files: dict[str, Path], out
                             by_name[inst_name].inst.set(scalar.split(".", 1)[1], v)
                         pending += 1
                     next_event = events[pending].time if pending < len(events) else math.inf
-                if jacobi:
-                    for every, h, timed, put, gather, step, get, lo, hi, read_discrete in plan:
-                        if every == 1 or k % every == 0:
-                            if put is not None:
-                                put(gather(held))
-                            step(t, h)
-                            if get is not None:
-                                signals[lo:hi] = get()
-                            if read_discrete is not None:
-                                read_discrete(signals)
-                    for every, transfer in transfers:
-                        if every == 1 or (k + 1) % every == 0:
-                            transfer(signals, held)
-                else:
-                    for every, h, timed, put, gather, step, get, lo, hi, read_discrete in plan:
-                        if every == 1 or k % every == 0:
-                            for f, slot in timed:
-                                signals[slot] = f(t)
-                            if put is not None:
-                                put(gather(signals))
-                            step(t, h)
-                            if get is not None:
-                                signals[lo:hi] = get()
-                            if read_discrete is not None:
-                                read_discrete(signals)
+                for every, h, timed, put, gather, step, get, lo, hi, read_discrete in plan:
+                    if every == 1 or k % every == 0:
+                        for f, slot in timed:            # (none under Jacobi)
+                            signals[slot] = f(t)
+                        if put is not None:
+                            put(gather(inputs))
+                        step(t, h)
+                        if get is not None:
+                            signals[lo:hi] = get()
+                        if read_discrete is not None:
+                            read_discrete(signals)
+                for every, transfer in transfers:        # Jacobi: the connections deliver
+                    if every == 1 or (k + 1) % every == 0:
+                        transfer(signals, held)
                 if (k + 1) % record_every == 0:
                     write_row(time_of(k + 1), row_of(signals))
                 if progress and k % report_every == 0:
