@@ -27,7 +27,8 @@ PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 FMUS_DIR = PACKAGE_ROOT / "fmus"
 # folder name -> FMI model name (each interface.py declares the same MODEL_NAME)
 MODEL_NAMES = {"dryden_wind": "DrydenWind", "motor_prop": "MotorProp",
-               "rigid_body": "RigidBody", "ftadrc_controller": "FtadrcController"}
+               "rigid_body": "RigidBody", "ftadrc_controller": "FtadrcController",
+               "imu_ahrs": "ImuAhrs"}
 FMU_NAMES = tuple(MODEL_NAMES)
 _STAMP_FILE = ".build-digest.json"
 

@@ -58,6 +58,8 @@ def _insert_unit_definitions(root: ET.Element, units: list[str]) -> None:
     for name in units:
         unit = ET.SubElement(defs, "Unit", name=name)
         exps = UNITS[name]
+        if exps is None:            # not expressible in integer base-unit exponents
+            continue
         base = {k: (_fmt(exps[k]) if k in ("factor", "offset") else str(int(exps[k])))
                 for k in _BASE_UNIT_KEYS if k in exps}
         ET.SubElement(unit, "BaseUnit", base)

@@ -15,7 +15,9 @@ Kind = Literal["Real", "Integer"]
 
 # Every unit string a table may use, as SI base-unit exponents (plus an optional "factor" for
 # non-SI units named by a parameter, such as rpm/V). The build writes these as UnitDefinitions.
-UNITS: dict[str, dict[str, float]] = {
+# None: a unit FMI 2.0's integer exponents cannot express (noise densities, per sqrt(Hz));
+# it is written as a Unit with no BaseUnit.
+UNITS: dict[str, dict[str, float] | None] = {
     "": {},
     "s": {"s": 1},
     "Hz": {"s": -1},
@@ -43,6 +45,10 @@ UNITS: dict[str, dict[str, float]] = {
     "N.m/A": {"kg": 1, "m": 2, "s": -2, "A": -1},
     "W": {"kg": 1, "m": 2, "s": -3},
     "rpm/V": {"kg": -1, "m": -2, "s": 2, "A": 1, "rad": 1, "factor": 0.10471975511965977},
+    "rad/s/sqrt(Hz)": None,
+    "rad/s2/sqrt(Hz)": None,
+    "m/s2/sqrt(Hz)": None,
+    "m/s3/sqrt(Hz)": None,
 }
 
 

@@ -60,7 +60,8 @@ VARIABLES = (
     *vector("eccentric_position", 3, "parameter",
             "Body-frame position of the eccentric mass from the centre of mass", "m",
             _P.eccentric_position),
-    *scalar("gravity", "parameter", "Gravity along +z NED acting on the eccentric mass", "m/s2",
+    *scalar("gravity", "parameter",
+            "Gravity along +z NED acting on the eccentric mass and in specific_force", "m/s2",
             _P.gravity, min=0.0),
     *scalar("max_substep", "parameter", "Largest internal RK4 sub-step (> 0)", "s",
             _P.max_substep, min=0.0),
@@ -76,4 +77,10 @@ VARIABLES = (
             _S.sensor_sample_time, min=0.0),
     *scalar("seed", "parameter", "Seed of the sensor noise stream", "", _S.seed, min=0,
             kind="Integer"),
+    # -- added for the IMU (docs/model.md#imuahrs); at the end so earlier references stay ----
+    *vector("specific_force", 3, "output",
+            "Specific force at imu_position (accelerometer truth), body frame: "
+            "omega_dot x r + omega x (omega x r) - R(rho) g e_z, position held", "m/s2"),
+    *vector("imu_position", 3, "parameter",
+            "Body-frame position r of the IMU from the centre of mass", "m", _P.imu_position),
 )

@@ -80,6 +80,9 @@ class RigidBodyParams:
     max_substep: float = 1.0e-3
     """Largest internal RK4 sub-step (s), > 0. A communication step h is split into
     ceil(h / max_substep) equal sub-steps."""
+    imu_position: Vec3 = (0.0, 0.0, 0.0)
+    """Body-frame position of the IMU relative to the centre of mass (m), where the output
+    `specific_force` is taken (docs/model.md#imuahrs)."""
 
     def __post_init__(self):
         for f in fields(self):
@@ -193,7 +196,8 @@ class RigidBodyModel:
     Usage: `m = RigidBodyModel(params)`, then `m.set_inputs(...)` (optional; zero inputs
     otherwise) and `m.step(h)` any number of times, or `m.step(h, thrust=..., ...)`. After
     construction and after every step the attributes `rho`, `omega`, `rho_dot`, `rho_ddot`,
-    `omega_dot`, `tau_body`, `euler` (tuples of 3 floats) and `time` (s) are valid.
+    `omega_dot`, `tau_body`, `euler`, `specific_force` (tuples of 3 floats) and `time` (s) are
+    valid.
     `rho_dot`, `rho_ddot` are of the branch `rho` is on (`|rho| <= 1`); `rho_ddot` comes from
     the dynamics, `(B_dot omega + B omega_dot) / 4`, with the current inputs.
     """
@@ -392,6 +396,19 @@ class RigidBodyModel:
         self.omega_dot = (wd1, wd2, wd3)
         self.tau_body = tau
         self.euler = euler_floats(r1, r2, r3)
+        # Specific force at the IMU (what an accelerometer there reads, body frame): with the
+        # centre of mass held, the point r moves with a = omega_dot x r + omega x (omega x r),
+        # and f = a - R(rho) g e_z (gravity +z of NED; third column of Eq. 2, docs/model.md#imuahrs)
+        px, py, pz = self.params.imu_position
+        g = self.params.gravity
+        k = 4.0 / ((1.0 + s) * (1.0 + s))
+        cx = w2 * pz - w3 * py
+        cy = w3 * px - w1 * pz
+        cz = w1 * py - w2 * px
+        self.specific_force = (
+            wd2 * pz - wd3 * py + (w2 * cz - w3 * cy) - g * k * (2.0 * r1 * r3 - (1.0 - s) * r2),
+            wd3 * px - wd1 * pz + (w3 * cx - w1 * cz) - g * k * (2.0 * r2 * r3 + (1.0 - s) * r1),
+            wd1 * py - wd2 * px + (w1 * cy - w2 * cx) - g * (1.0 - 2.0 * k * (r1 * r1 + r2 * r2)))
 
     def angular_momentum_earth(self) -> Vec3:
         """Total angular momentum of frame + rotors about O in the earth frame (N m s):

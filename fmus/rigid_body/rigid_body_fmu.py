@@ -32,6 +32,7 @@ class RigidBody(TableSlave):
         # dict or getattr loop per step costs more than the model step's own arithmetic).
         self._in = tuple(self.block(name) for name in _INPUTS)
         self._out = self.block(*_OUTPUTS)
+        self._force = self.block("specific_force")
 
     def setup_experiment(self, start_time, stop_time, tolerance):
         self.start_time = float(start_time or 0.0)
@@ -55,6 +56,7 @@ class RigidBody(TableSlave):
         # the order of _OUTPUTS
         self.values[self._out] = (*m.rho, *m.omega, *m.euler, *m.rho_dot, *m.rho_ddot,
                                   *m.tau_body, *rho_meas, *omega_meas)
+        self.values[self._force] = m.specific_force
 
 
 _INPUTS = ("thrust", "motor_torque", "rotor_speed", "tau_ext")   # model.step's argument order

@@ -1,0 +1,74 @@
+"""Variable table of the IMU + attitude estimator FMU (names per docs/signals.md)."""
+from fmus.common.interface import scalar, vector
+from fmus.imu_ahrs.model import G0, SEED_MAX, ImuAhrsParams
+
+MODEL_NAME = "ImuAhrs"
+DESCRIPTION = (
+    "MEMS IMU (3-axis gyro and accelerometer: white noise density, bias random walk, constant "
+    "bias, scale factor; one seeded stream per sensor) and attitude estimator (Madgwick, gain "
+    "beta, or Mahony, kp and ki), sampled at sample_rate. Defaults: TDK InvenSense ICM-20602 "
+    "data sheet DS-000176: gyro noise 4 mdps/sqrt(Hz), accelerometer noise 100 ug/sqrt(Hz); bias "
+    "random walks assumed (not on the data sheet). Body FRD relative to NED, attitude as MRP. "
+    "docs/model.md#imuahrs"
+)
+
+_P = ImuAhrsParams()
+
+VARIABLES = (
+    # -- inputs: the rigid body's truth -------------------------------------------------------
+    *vector("rho", 3, "input", "True attitude MRP, body (FRD) relative to earth (NED)", "",
+            min=-1.0, max=1.0),
+    *vector("omega", 3, "input", "True body angular rate", "rad/s"),
+    *vector("specific_force", 3, "input",
+            "True specific force at the IMU, body frame (level at rest: (0, 0, -g))", "m/s2",
+            (0.0, 0.0, -G0)),
+    # -- outputs (held between samples) -------------------------------------------------------
+    *vector("gyro", 3, "output", "Gyro sample (raw: scale, bias, noise)", "rad/s", discrete=True),
+    *vector("accel", 3, "output", "Accelerometer sample of the specific force (raw)", "m/s2",
+            discrete=True),
+    *vector("rho_est", 3, "output", "Estimated attitude MRP, |rho_est| <= 1", "", min=-1.0,
+            max=1.0, discrete=True),
+    *vector("omega_est", 3, "output", "Bias-corrected rate gyro - bias_est", "rad/s",
+            discrete=True),
+    *vector("bias_est", 3, "output", "Estimated gyro bias (Mahony's integral; 0 for Madgwick)",
+            "rad/s", discrete=True),
+    *vector("euler_est", 3, "output", "ZYX Euler angles roll, pitch, yaw of rho_est", "rad",
+            discrete=True),
+    *scalar("attitude_error", "output",
+            "Rotation angle between the estimate and the true attitude (diagnostic)", "rad",
+            min=0.0, max=3.141592653589793, discrete=True),
+    *scalar("samples", "output", "Samples taken since the start (sample 0 at the start time)",
+            kind="Integer", min=1),
+    # -- parameters ---------------------------------------------------------------------------
+    *scalar("sample_rate", "parameter", "Sensor output data rate = estimator update rate", "Hz",
+            _P.sample_rate, min=0.0),
+    *scalar("gyro_noise_density", "parameter",
+            "Gyro white noise density N (ADEV N/sqrt(tau)); "
+            "ICM-20602: 4 mdps/sqrt(Hz)", "rad/s/sqrt(Hz)", _P.gyro_noise_density, min=0.0),
+    *scalar("gyro_bias_random_walk", "parameter",
+            "Gyro bias random walk K (ADEV K sqrt(tau/3)); assumed",
+            "rad/s2/sqrt(Hz)", _P.gyro_bias_random_walk, min=0.0),
+    *vector("gyro_bias", 3, "parameter", "Constant gyro bias", "rad/s", _P.gyro_bias),
+    *vector("gyro_scale_factor", 3, "parameter", "Gyro scale factor (1 nominal; data sheet "
+            "+-1 %)", "", _P.gyro_scale_factor, min=0.0),
+    *scalar("accel_noise_density", "parameter",
+            "Accelerometer white noise density; ICM-20602: 100 ug/sqrt(Hz)",
+            "m/s2/sqrt(Hz)", _P.accel_noise_density, min=0.0),
+    *scalar("accel_bias_random_walk", "parameter",
+            "Accelerometer bias random walk; assumed", "m/s3/sqrt(Hz)",
+            _P.accel_bias_random_walk, min=0.0),
+    *vector("accel_bias", 3, "parameter", "Constant accelerometer bias", "m/s2", _P.accel_bias),
+    *vector("accel_scale_factor", 3, "parameter", "Accelerometer scale factor (1 nominal)", "",
+            _P.accel_scale_factor, min=0.0),
+    *scalar("estimator", "parameter", "0 Madgwick (beta), 1 Mahony (kp, ki)", start=_P.estimator,
+            min=0, max=1, kind="Integer"),
+    *scalar("beta", "parameter", "Madgwick gain (Madgwick's IMU value 0.033)", "rad/s", _P.beta,
+            min=0.0),
+    *scalar("kp", "parameter", "Mahony proportional gain", "1/s", _P.kp, min=0.0),
+    *scalar("ki", "parameter", "Mahony integral (bias) gain", "1/s2", _P.ki, min=0.0),
+    *vector("initial_error", 3, "parameter",
+            "Estimator's initial error: rotation vector, body axes, after the true attitude",
+            "rad", _P.initial_error),
+    *scalar("seed", "parameter", "Noise seed; one stream per sensor is spawned from it",
+            start=_P.seed, min=0, max=SEED_MAX, kind="Integer"),
+)
