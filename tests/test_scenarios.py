@@ -19,7 +19,9 @@ SHIPPED = scenario_mod.shipped_names()
 
 
 def test_the_four_scenarios_ship():
-    assert SHIPPED == ["eccentric_mass", "motor_fault", "paper_simulation", "wind_damaged_prop"]
+    """And an `_imu` variant of each (the controller on the ImuAhrs estimate)."""
+    base = ["eccentric_mass", "motor_fault", "paper_simulation", "wind_damaged_prop"]
+    assert SHIPPED == sorted(base + [f"{n}_imu" for n in base])
 
 
 @pytest.mark.parametrize("name", SHIPPED)
