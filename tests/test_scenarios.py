@@ -58,7 +58,8 @@ def test_base_scenario_is_merged_and_references_replaced():
     assert sc.instance("dryden_wind").parameters["altitude"] == 6.0   # kept from the base
 
 
-@pytest.mark.parametrize("name", SHIPPED)
+# the `_imu` variants run through the CLI in tests/test_imu_ahrs_fmu.py (3 s, both controllers)
+@pytest.mark.parametrize("name", [n for n in SHIPPED if not n.endswith("_imu")])
 def test_cli_runs_each_shipped_scenario(fmu_paths, tmp_path, name):
     """`cosim run NAME` exits 0 and writes results, run.json, summary and plots (1 s of it)."""
     fmu_dir = next(iter(fmu_paths.values())).parent
