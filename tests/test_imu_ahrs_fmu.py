@@ -22,8 +22,8 @@ G = model.G0
 RHO = tuple(mrp.from_euler(0.2, -0.1, 0.5))
 FORCE = tuple(mrp.dcm(np.array(RHO)) @ [0.0, 0.0, -G])
 INPUTS = {"rho": RHO, "omega": (0.1, -0.2, 0.05), "specific_force": FORCE}
-OUTPUTS = ("gyro", "accel", "rho_est", "omega_est", "bias_est", "euler_est")
-PARAMS = {"seed": 7, "estimator": 1, "gyro_bias[1]": 0.01}
+OUTPUTS = ("gyro", "accel", "rho_est", "omega_est", "bias_est", "mag", "euler_est")
+PARAMS = {"seed": 7, "estimator": 1, "gyro_bias[1]": 0.01, "magnetometer": 1}
 
 
 @pytest.fixture(scope="module")
@@ -44,13 +44,13 @@ def _outputs(f):
 
 
 def _model():
-    p = model.ImuAhrsParams(seed=7, estimator=1, gyro_bias=(0.01, 0.0, 0.0))
+    p = model.ImuAhrsParams(seed=7, estimator=1, gyro_bias=(0.01, 0.0, 0.0), magnetometer=1)
     return model.ImuAhrsModel(p, 0.0, RHO, INPUTS["omega"], FORCE)
 
 
 def _model_outputs(m):
     return {"gyro": list(m.gyro), "accel": list(m.accel), "rho_est": list(m.rho_est),
-            "omega_est": list(m.omega_est), "bias_est": list(m.bias_est),
+            "omega_est": list(m.omega_est), "bias_est": list(m.bias_est), "mag": list(m.mag),
             "euler_est": list(m.euler_est), "samples": m.samples,
             "attitude_error": m.attitude_error}
 

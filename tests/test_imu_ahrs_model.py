@@ -26,7 +26,7 @@ QUIET = dict(gyro_noise_density=0.0, gyro_bias_random_walk=0.0, accel_noise_dens
 def static_record():
     """600 s at 1 kHz of the default (ICM-20602) sensors at rest, level: the errors of each."""
     p = model.ImuAhrsParams(seed=3)
-    gyro, accel = model.error_streams(p)
+    gyro, accel, _ = model.error_streams(p)
     n = int(600 * FS)
     return p, {"gyro": gyro.record(n), "accel": accel.record(n)}
 
@@ -113,35 +113,53 @@ def test_sample_is_scale_times_truth_plus_bias():
 
 # -- the estimators ---------------------------------------------------------------------------
 def _moving_samples(n=3000, seed=5):
-    """Gyro and accelerometer samples of the default sensors on a coning motion."""
+    """Gyro, accelerometer and magnetometer samples of the default sensors on a coning motion."""
     p = model.ImuAhrsParams(seed=seed)
-    eg, ea = (s.record(n) for s in model.error_streams(p))
+    eg, ea, em = (s.record(n) for s in model.error_streams(p))
     t = np.arange(n) / FS
     omega = np.stack([0.8 * np.sin(2 * t), 0.5 * np.cos(3 * t), 0.2 + 0 * t], axis=1)
-    rho = np.array([0.02, -0.03, 0.1])
-    f = np.array([mrp.dcm(rho) @ [0.0, 0.0, -G]] * n)      # gravity only: position held
-    return omega + eg, f + ea
+    r = mrp.dcm(np.array([0.02, -0.03, 0.1]))
+    f = np.array([r @ [0.0, 0.0, -G]] * n)                # gravity only: position held
+    m = np.array([r @ p.mag_field_ned] * n)
+    return omega + eg, f + ea, m + em
+
+
+def _qmul(a, b):
+    a0, a1, a2, a3 = a
+    b0, b1, b2, b3 = b
+    return np.array([a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3, a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+                     a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1, a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0])
 
 
 @pytest.mark.parametrize("kind", ["madgwick", "mahony"])
-def test_estimator_matches_the_ahrs_library_on_the_same_samples(kind):
+@pytest.mark.parametrize("with_mag", [False, True], ids=["imu", "marg"])
+def test_estimator_matches_the_ahrs_library_on_the_same_samples(kind, with_mag):
     """Our float implementation (fmus/imu_ahrs/estimators.py) against `ahrs` 0.4's numpy one
-    (Madgwick 2010 Eq. 25-34; Mahony 2008 Eq. 32/48): same quaternion to 1e-12 over 3 s,
-    fed the measured direction of gravity -f (ahrs' z-up gravity reference = NED's down)."""
+    (Madgwick 2010 Eq. 25-34, 45-46; Mahony 2008 Eq. 32/48): the same quaternion to 1e-12 over
+    3 s, fed the measured direction of gravity -f (ahrs' gravity reference z = NED's down).
+    ahrs' Mahony puts magnetic north on its y axis (earth frame west-north-down), ours on x
+    (NED): its quaternion is ours after a fixed +90 deg turn about the vertical."""
     from ahrs.filters import Madgwick, Mahony
-    gyro, acc = _moving_samples()
+    gyro, acc, mag = _moving_samples()
+    turn = np.array([1.0, 0.0, 0.0, 0.0])
     if kind == "madgwick":
         ours, ref = estimators.Madgwick(0.05), Madgwick(gain=0.05, frequency=FS)
     else:
         ours, ref = estimators.Mahony(1.5, 0.3), Mahony(k_P=1.5, k_I=0.3, frequency=FS)
-    q, b = (0.98, 0.1, -0.1, 0.1), (0.0, 0.0, 0.0)
-    q = estimators.normalise(*q)
-    q_ref = np.array(q)
+        if with_mag:
+            turn = np.array([math.sqrt(0.5), 0.0, 0.0, math.sqrt(0.5)])
+    q = estimators.normalise(0.98, 0.1, -0.1, 0.1)
+    b = (0.0, 0.0, 0.0)
+    q_ref = _qmul(turn, q)
     worst = 0.0
-    for g, a in zip(gyro, acc):
-        q, b = ours.update(q, b, tuple(g), tuple(-a), 1.0 / FS)
-        q_ref = np.asarray(ref.updateIMU(q_ref, g, -a, dt=1.0 / FS), dtype=float)
-        worst = max(worst, float(np.abs(np.array(q) - q_ref).max()))
+    for g, a, m in zip(gyro, acc, mag):
+        if with_mag:
+            q, b = ours.update_marg(q, b, tuple(g), tuple(-a), tuple(m), 1.0 / FS)
+            q_ref = np.asarray(ref.updateMARG(q_ref, g, -a, m, dt=1.0 / FS), dtype=float)
+        else:
+            q, b = ours.update(q, b, tuple(g), tuple(-a), 1.0 / FS)
+            q_ref = np.asarray(ref.updateIMU(q_ref, g, -a, dt=1.0 / FS), dtype=float)
+        worst = max(worst, float(np.abs(_qmul(turn, q) - q_ref).max()))
     assert worst < 1e-12
     if kind == "mahony":
         assert np.allclose(b, ref.b, atol=1e-12, rtol=0)
@@ -191,7 +209,7 @@ def _steady_tilt_std(est, seconds=60.0, seed=11):
     default sensors' noise (walks off: the white levels are what the formulas use)."""
     p = model.ImuAhrsParams(seed=seed, gyro_bias_random_walk=0.0, accel_bias_random_walk=0.0)
     n = int(seconds * FS)
-    eg, ea = (s.record(n) for s in model.error_streams(p))
+    eg, ea = (s.record(n) for s in model.error_streams(p)[:2])
     q, b = (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
     out = np.empty((n, 2))
     update = est.update
@@ -239,6 +257,29 @@ def test_mahony_learns_a_constant_gyro_bias_on_the_tilt_axes():
     assert m.bias_est[2] == 0.0
     assert m.omega_est[:2] == pytest.approx((0.0, 0.0), abs=1e-6)
     assert m.attitude_error > 0.1      # the yaw drifts: bias_z * 20 s = 0.2 rad
+
+
+@pytest.mark.parametrize("estimator, ki, seconds", [(model.MADGWICK, 0.0, 20),
+                                                    (model.MAHONY, 0.0, 60)])
+def test_magnetometer_makes_the_yaw_converge(estimator, ki, seconds):
+    """A 30 deg yaw error is invisible to gravity: without the magnetometer it stays, with it it
+    goes below 1 deg (default sensors). Mahony's field term m x w is mostly horizontal (it tilts
+    the estimate, which gravity pulls back), so its yaw feels only part of k_P: with k_I = 0 it
+    decays as exp(-0.08 t) here, 30 -> 0.3 deg in 60 s (with the default k_I = 0.3 the yaw loop
+    through the bias integral rings, docs/model.md#imuahrs). Madgwick's constant-rate step is
+    faster."""
+    kw = dict(estimator=estimator, ki=ki, initial_error=(0.0, 0.0, math.radians(30)), seed=2)
+    rho = tuple(mrp.from_euler(0.1, -0.05, 0.4))
+    f = tuple(mrp.dcm(np.array(rho)) @ [0.0, 0.0, -G])
+    final = {}
+    for mag in (0, 1):
+        m = model.ImuAhrsModel(model.ImuAhrsParams(magnetometer=mag, **kw), 0.0, rho,
+                               (0.0, 0.0, 0.0), f)
+        for i in range(int((seconds if mag else 5) * FS)):
+            m.step(i / FS, 1 / FS, rho, (0.0, 0.0, 0.0), f)
+        final[mag] = math.degrees(m.attitude_error)
+    assert final[0] == pytest.approx(30.0, abs=0.5)
+    assert final[1] < 1.0
 
 
 # -- model conventions and checks -------------------------------------------------------------

@@ -45,10 +45,12 @@ UNITS: dict[str, dict[str, float] | None] = {
     "N.m/A": {"kg": 1, "m": 2, "s": -2, "A": -1},
     "W": {"kg": 1, "m": 2, "s": -3},
     "rpm/V": {"kg": -1, "m": -2, "s": 2, "A": 1, "rad": 1, "factor": 0.10471975511965977},
+    "T": {"kg": 1, "s": -2, "A": -1},
     "rad/s/sqrt(Hz)": None,
     "rad/s2/sqrt(Hz)": None,
     "m/s2/sqrt(Hz)": None,
     "m/s3/sqrt(Hz)": None,
+    "T/sqrt(Hz)": None,
 }
 
 

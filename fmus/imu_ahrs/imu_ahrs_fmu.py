@@ -32,8 +32,8 @@ class ImuAhrs(TableSlave):
         self.start_time = 0.0
         self.model = None
         self._in = tuple(self.block(name) for name in ("rho", "omega", "specific_force"))
-        self._out = self.block("gyro", "accel", "rho_est", "omega_est", "bias_est", "euler_est",
-                               "attitude_error")
+        self._out = self.block("gyro", "accel", "rho_est", "omega_est", "bias_est", "mag",
+                               "euler_est", "attitude_error")
         self._samples = self.index["samples"][0]
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
@@ -54,5 +54,5 @@ class ImuAhrs(TableSlave):
     def publish(self):
         m = self.model
         self.values[self._out] = (*m.gyro, *m.accel, *m.rho_est, *m.omega_est, *m.bias_est,
-                                  *m.euler_est, m.attitude_error)
+                                  *m.mag, *m.euler_est, m.attitude_error)
         self.values[self._samples] = m.samples

@@ -8,7 +8,8 @@ DESCRIPTION = (
     "bias, scale factor; one seeded stream per sensor) and attitude estimator (Madgwick, gain "
     "beta, or Mahony, kp and ki), sampled at sample_rate. Defaults: TDK InvenSense ICM-20602 "
     "data sheet DS-000176: gyro noise 4 mdps/sqrt(Hz), accelerometer noise 100 ug/sqrt(Hz); bias "
-    "random walks assumed (not on the data sheet). Body FRD relative to NED, attitude as MRP. "
+    "random walks assumed (not on the data sheet); optional magnetometer (assumed values) for "
+    "the yaw. Body FRD relative to NED, attitude as MRP. "
     "docs/model.md#imuahrs"
 )
 
@@ -32,6 +33,8 @@ VARIABLES = (
             discrete=True),
     *vector("bias_est", 3, "output", "Estimated gyro bias (Mahony's integral; 0 for Madgwick)",
             "rad/s", discrete=True),
+    *vector("mag", 3, "output", "Magnetometer sample, body frame (0 with magnetometer = 0)",
+            "T", discrete=True),
     *vector("euler_est", 3, "output", "ZYX Euler angles roll, pitch, yaw of rho_est", "rad",
             discrete=True),
     *scalar("attitude_error", "output",
@@ -66,6 +69,12 @@ VARIABLES = (
             min=0.0),
     *scalar("kp", "parameter", "Mahony proportional gain", "1/s", _P.kp, min=0.0),
     *scalar("ki", "parameter", "Mahony integral (bias) gain", "1/s2", _P.ki, min=0.0),
+    *scalar("magnetometer", "parameter", "1: magnetometer on, fed to the estimator (yaw)",
+            start=_P.magnetometer, min=0, max=1, kind="Integer"),
+    *vector("mag_field_ned", 3, "parameter", "Earth magnetic field, NED, north along x; assumed",
+            "T", _P.mag_field_ned),
+    *scalar("mag_noise_density", "parameter", "Magnetometer white noise density; assumed",
+            "T/sqrt(Hz)", _P.mag_noise_density, min=0.0),
     *vector("initial_error", 3, "parameter",
             "Estimator's initial error: rotation vector, body axes, after the true attitude",
             "rad", _P.initial_error),

@@ -13,7 +13,9 @@ accelerometer noise spectral density 100 ug/sqrt(Hz) = 9.81e-4 m/s^2/sqrt(Hz), g
 error +-1 % (the scale factors default to 1, the nominal). The data sheet gives no bias
 random walk: 4e-6 rad/s^2/sqrt(Hz) (gyro) and 1e-4 m/s^3/sqrt(Hz) (accelerometer) are our
 assumption, of the order of consumer MEMS parts (a bias of some deg/h after 100 s). Constant
-biases default to 0: firmware calibrates the gyro at boot.
+biases default to 0: firmware calibrates the gyro at boot. The optional magnetometer (off by
+default) is not on that chip: its field (20 uT north, 45 uT down, about central Europe) and noise
+density 1e-8 T/sqrt(Hz) (0.3 uT per sample at 1 kHz) are assumptions; it corrects the yaw only.
 """
 from __future__ import annotations
 
@@ -63,6 +65,12 @@ class ImuAhrsParams:
     """Mahony proportional gain (1/s), >= 0 (the ahrs default)."""
     ki: float = 0.3
     """Mahony integral gain (1/s^2), >= 0 (the ahrs default)."""
+    magnetometer: int = 0
+    """1: a 3-axis magnetometer sampled with the others and fed to the estimator (yaw)."""
+    mag_field_ned: Vec3 = (2.0e-5, 0.0, 4.5e-5)
+    """Earth magnetic field, NED (T); magnetic north is x (no declination)."""
+    mag_noise_density: float = 1.0e-8
+    """Magnetometer white noise density (T/sqrt(Hz)), >= 0."""
     initial_error: Vec3 = (0.0, 0.0, 0.0)
     """Estimator's initial attitude error: rotation vector (rad, body axes) applied after the
     true initial attitude; 0 = the estimate starts at the truth (levelled at boot)."""
@@ -77,14 +85,14 @@ class ImuAhrsParams:
                 if len(items) != 3 or not all(_finite(v) for v in items):
                     raise ValueError(f"{f.name} = {x!r}; allowed: 3 finite numbers")
                 object.__setattr__(self, f.name, tuple(float(v) for v in items))
-            elif f.name in ("estimator", "seed"):
+            elif f.name in ("estimator", "seed", "magnetometer"):
                 continue
             elif not _finite(x):
                 raise ValueError(f"{f.name} = {x!r}; allowed: a finite number")
         if not self.sample_rate > 0.0:
             raise ValueError(f"sample_rate = {self.sample_rate!r} Hz; allowed: > 0")
         for name in ("gyro_noise_density", "gyro_bias_random_walk", "accel_noise_density",
-                     "accel_bias_random_walk", "beta", "kp", "ki"):
+                     "accel_bias_random_walk", "beta", "kp", "ki", "mag_noise_density"):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"{name} = {getattr(self, name)!r}; allowed: >= 0")
         for name in ("gyro_scale_factor", "accel_scale_factor"):
@@ -93,6 +101,11 @@ class ImuAhrsParams:
                     raise ValueError(f"{name}[{i + 1}] = {v!r}; allowed: > 0")
         if self.estimator not in (MADGWICK, MAHONY):
             raise ValueError(f"estimator = {self.estimator!r}; allowed: 0 (Madgwick) or 1 (Mahony)")
+        if self.magnetometer not in (0, 1):
+            raise ValueError(f"magnetometer = {self.magnetometer!r}; allowed: 0 (off) or 1 (on)")
+        if self.magnetometer and not any(self.mag_field_ned):
+            raise ValueError(f"mag_field_ned = {self.mag_field_ned!r} T; allowed: not zero "
+                             "with the magnetometer on")
         if isinstance(self.seed, bool) or int(self.seed) != self.seed \
                 or not 0 <= int(self.seed) <= SEED_MAX:
             raise ValueError(f"seed = {self.seed!r}; allowed: an integer 0 .. {SEED_MAX}")
@@ -140,21 +153,24 @@ def make_estimator(p: ImuAhrsParams):
     return estimators.Madgwick(p.beta)
 
 
-def error_streams(p: ImuAhrsParams) -> tuple[mems.ErrorStream, mems.ErrorStream]:
-    """(gyro, accelerometer) error streams, each on its own generator spawned from the seed."""
-    g_seq, a_seq = np.random.SeedSequence(p.seed).spawn(2)
+def error_streams(p: ImuAhrsParams) -> tuple[mems.ErrorStream, ...]:
+    """(gyro, accelerometer, magnetometer) error streams, each on its own generator spawned
+    from the seed (the magnetometer's is only drawn from when it is on)."""
+    g_seq, a_seq, m_seq = np.random.SeedSequence(p.seed).spawn(3)
     gen = lambda s: np.random.Generator(np.random.PCG64(s))   # noqa: E731
     return (mems.ErrorStream(gen(g_seq), p.sample_rate, p.gyro_noise_density,
                              p.gyro_bias_random_walk, p.gyro_bias),
             mems.ErrorStream(gen(a_seq), p.sample_rate, p.accel_noise_density,
-                             p.accel_bias_random_walk, p.accel_bias))
+                             p.accel_bias_random_walk, p.accel_bias),
+            mems.ErrorStream(gen(m_seq), p.sample_rate, p.mag_noise_density, 0.0))
 
 
 class ImuAhrsModel:
     """`ImuAhrsModel(params, start_time, rho, omega, specific_force)`, then `step(t, h, rho,
     omega, specific_force)` with the truth at the end of the step. After construction and after
     every step: `gyro`, `accel`, `rho_est`, `omega_est`, `bias_est`, `euler_est` (3 floats),
-    `attitude_error` (rad, estimate vs the last truth) and `samples` (count) are valid."""
+    `mag` (T, zeros with the magnetometer off), `attitude_error` (rad, estimate vs the last
+    truth) and `samples` (count) are valid."""
 
     _EPS = 1e-6    # sample periods: t = k / f_s computed with rounding still maps to sample k
 
@@ -164,13 +180,15 @@ class ImuAhrsModel:
         self.params = p = params or ImuAhrsParams()
         self.start_time = float(start_time)
         self._dt = 1.0 / p.sample_rate
-        self._gyro_err, self._accel_err = error_streams(p)
+        self._gyro_err, self._accel_err, self._mag_err = error_streams(p)
+        self._mag_on = bool(p.magnetometer)
         err = rotation_vector_to_mrp(*p.initial_error)
         self.estimator = make_estimator(p)
         self.q = estimators.normalise(*quaternion(compose(err, tuple(rho))))
         self.bias: Vec3 = (0.0, 0.0, 0.0)
         self.k = 0
         self.gyro, self.accel = self._sample(0, omega, specific_force)
+        self.mag = self._sample_mag(0, tuple(rho))
         self._publish(tuple(rho))
 
     def _sample(self, k: int, omega: Vec3, f: Vec3) -> tuple[Vec3, Vec3]:
@@ -179,28 +197,43 @@ class ImuAhrsModel:
         return ((sg[0] * omega[0] + eg[0], sg[1] * omega[1] + eg[1], sg[2] * omega[2] + eg[2]),
                 (sa[0] * f[0] + ea[0], sa[1] * f[1] + ea[1], sa[2] * f[2] + ea[2]))
 
+    def _sample_mag(self, k: int, rho: Vec3) -> Vec3:
+        if not self._mag_on:
+            return (0.0, 0.0, 0.0)
+        b = estimators.to_body(quaternion(rho), self.params.mag_field_ned)
+        e = self._mag_err.error(k)
+        return (b[0] + e[0], b[1] + e[1], b[2] + e[2])
+
     def step(self, t: float, h: float, rho: Vec3, omega: Vec3, specific_force: Vec3) -> None:
         """Take the samples due in (t, t + h] with these inputs held; all or nothing."""
         if not (h > 0.0 and math.isfinite(h)):
             raise ValueError(f"step size {h!r} s; allowed: finite and > 0")
         k_end = math.floor((t + h - self.start_time) / self._dt + self._EPS)
-        update = self.estimator.update
         q, bias = self.q, self.bias
-        gyro, accel = self.gyro, self.accel
+        gyro, accel, mag = self.gyro, self.accel, self.mag
         dt = self._dt
-        for k in range(self.k + 1, k_end + 1):
-            gyro, accel = self._sample(k, omega, specific_force)
-            q, bias = update(q, bias, gyro, (-accel[0], -accel[1], -accel[2]), dt)
+        if self._mag_on:
+            update = self.estimator.update_marg
+            for k in range(self.k + 1, k_end + 1):
+                gyro, accel = self._sample(k, omega, specific_force)
+                mag = self._sample_mag(k, rho)
+                q, bias = update(q, bias, gyro, (-accel[0], -accel[1], -accel[2]), mag, dt)
+        else:
+            update = self.estimator.update
+            for k in range(self.k + 1, k_end + 1):
+                gyro, accel = self._sample(k, omega, specific_force)
+                q, bias = update(q, bias, gyro, (-accel[0], -accel[1], -accel[2]), dt)
         if k_end > self.k:
             for x in (*bias, *gyro, *accel):
                 if not math.isfinite(x):
                     raise ValueError(f"non-finite sample or bias {(*gyro, *accel, *bias)!r}; "
                                      "allowed: finite (inputs too large?)")
             self.q, self.bias = q, bias
-            self.gyro, self.accel = gyro, accel
+            self.gyro, self.accel, self.mag = gyro, accel, mag
             self.k = k_end
             self._gyro_err.release(k_end)
             self._accel_err.release(k_end)
+            self._mag_err.release(k_end)
         self._publish(tuple(rho))
 
     def _publish(self, rho: Vec3) -> None:
