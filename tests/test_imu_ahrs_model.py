@@ -259,16 +259,17 @@ def test_mahony_learns_a_constant_gyro_bias_on_the_tilt_axes():
     assert m.attitude_error > 0.1      # the yaw drifts: bias_z * 20 s = 0.2 rad
 
 
-@pytest.mark.parametrize("estimator, ki, seconds", [(model.MADGWICK, 0.0, 20),
-                                                    (model.MAHONY, 0.0, 60)])
-def test_magnetometer_makes_the_yaw_converge(estimator, ki, seconds):
+@pytest.mark.parametrize("estimator, kp, seconds", [(model.MADGWICK, 1.0, 15),
+                                                    (model.MAHONY, 3.0, 15)])
+def test_magnetometer_makes_the_yaw_converge(estimator, kp, seconds):
     """A 30 deg yaw error is invisible to gravity: without the magnetometer it stays, with it it
     goes below 1 deg (default sensors). Mahony's field term m x w is mostly horizontal (it tilts
     the estimate, which gravity pulls back), so its yaw feels only part of k_P: with k_I = 0 it
-    decays as exp(-0.08 t) here, 30 -> 0.3 deg in 60 s (with the default k_I = 0.3 the yaw loop
-    through the bias integral rings, docs/model.md#imuahrs). Madgwick's constant-rate step is
-    faster."""
-    kw = dict(estimator=estimator, ki=ki, initial_error=(0.0, 0.0, math.radians(30)), seed=2)
+    decays as exp(-0.084 k_P t) here, with k_P = 3 30 -> 0.7 deg in 15 s (with the default
+    k_I = 0.3 the yaw loop through the bias integral rings, docs/model.md#imuahrs). Madgwick
+    (default beta) is there in 12 s."""
+    kw = dict(estimator=estimator, kp=kp, ki=0.0, initial_error=(0.0, 0.0, math.radians(30)),
+              seed=2)
     rho = tuple(mrp.from_euler(0.1, -0.05, 0.4))
     f = tuple(mrp.dcm(np.array(rho)) @ [0.0, 0.0, -G])
     final = {}
