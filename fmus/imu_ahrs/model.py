@@ -224,16 +224,17 @@ class ImuAhrsModel:
                 gyro, accel = self._sample(k, omega, specific_force)
                 q, bias = update(q, bias, gyro, (-accel[0], -accel[1], -accel[2]), dt)
         if k_end > self.k:
-            for x in (*bias, *gyro, *accel):
-                if not math.isfinite(x):
-                    raise ValueError(f"non-finite sample or bias {(*gyro, *accel, *bias)!r}; "
-                                     "allowed: finite (inputs too large?)")
+            # a sum is finite only if every term is (q is checked by normalise)
+            if not math.isfinite(sum(bias) + sum(gyro) + sum(accel) + sum(mag)):
+                raise ValueError(f"non-finite sample or bias {(*gyro, *accel, *mag, *bias)!r}; "
+                                 "allowed: finite (inputs too large?)")
             self.q, self.bias = q, bias
             self.gyro, self.accel, self.mag = gyro, accel, mag
+            if k_end // mems.BLOCK > self.k // mems.BLOCK:      # a block boundary passed
+                self._gyro_err.release(k_end)
+                self._accel_err.release(k_end)
+                self._mag_err.release(k_end)
             self.k = k_end
-            self._gyro_err.release(k_end)
-            self._accel_err.release(k_end)
-            self._mag_err.release(k_end)
         self._publish(tuple(rho))
 
     def _publish(self, rho: Vec3) -> None:
