@@ -21,18 +21,27 @@ OUTPUTS = [f"{b}[{i}]" for b in ("rho_est", "omega_est") for i in (1, 2, 3)]
 U = [0.01, -0.02, 0.005, 0.1, -0.05, 0.02, 0.1, -0.2, -9.8]
 
 
-def bench_fmu(path, estimator, seconds, h=1e-3):
+def bench_fmu(path, estimator, seconds, h=1e-3, bound=False):
+    """fmpy's setReal / doStep / getReal, or (bound) the master's calls with ready-made ctypes
+    arrays (FmuInstance.bind), which leave out fmpy's per-call conversion of the lists."""
     fmu = FmuInstance(path, "bench")
     try:
         fmu.initialize(0.0, {"estimator": estimator, "seed": 1})
         in_refs, out_refs = fmu.refs(INPUTS), fmu.refs(OUTPUTS)
         raw = fmu.fmu
+        put, step, get = fmu.bind(in_refs, out_refs)
         n = int(round(seconds / h))
         start = time.perf_counter()
-        for k in range(n):
-            raw.setReal(in_refs, U)
-            raw.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
-            raw.getReal(out_refs)
+        if bound:
+            for k in range(n):
+                put(U)
+                step(k * h, h)
+                get()
+        else:
+            for k in range(n):
+                raw.setReal(in_refs, U)
+                raw.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+                raw.getReal(out_refs)
         return (time.perf_counter() - start) / n * 1e6
     finally:
         fmu.close()
@@ -79,8 +88,10 @@ def main(argv=None):
     bench_fmu(path, 0, 0.5)                                   # warm up
     rows = []
     for est, name in ((0, "Madgwick"), (1, "Mahony")):
-        rows += [(f"{name}: FMU setReal(9) + doStep (1 ms) + getReal(6)",
+        rows += [(f"{name}: FMU setReal(9) + doStep (1 ms) + getReal(6), fmpy",
                   bench_fmu(path, est, args.seconds)),
+                 (f"{name}: the same through the master's bound calls",
+                  bench_fmu(path, est, args.seconds, bound=True)),
                  (f"{name}: model step (1 ms, no FMI)", bench_model(est, args.seconds)),
                  (f"{name}: one update, ours (estimators.py)",
                   bench_update(estimators.Madgwick(0.033) if est == 0
