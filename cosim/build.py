@@ -29,7 +29,7 @@ FMUS_DIR = PACKAGE_ROOT / "fmus"
 # folder name -> FMI model name (each interface.py declares the same MODEL_NAME)
 MODEL_NAMES = {"dryden_wind": "DrydenWind", "motor_prop": "MotorProp",
                "rigid_body": "RigidBody", "ftadrc_controller": "FtadrcController",
-               "signals": "Signals"}
+               "imu_ahrs": "ImuAhrs", "signals": "Signals"}
 FMU_NAMES = tuple(MODEL_NAMES)
 _STAMP_FILE = ".build-digest.json"
 # The FMU's own binary, which finds the build's Python and forwards to pythonfmu's (issue 16)
