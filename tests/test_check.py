@@ -24,7 +24,8 @@ HERE = Path(__file__).resolve().parent
 BROKEN = HERE / "check_fmus"
 EXAMPLE = HERE.parent / "examples" / "user_motor"
 ROLE_OF = {"motor_prop": "motor_prop", "rigid_body": "rigid_body",
-           "ftadrc_controller": "ftadrc_controller", "dryden_wind": "dryden_wind"}
+           "ftadrc_controller": "ftadrc_controller", "dryden_wind": "dryden_wind",
+           "imu_ahrs": "imu_ahrs"}
 INTEGRATOR_UNITS = {"u": "m/s", "x": "m"}
 
 
@@ -54,8 +55,12 @@ def test_our_fmus_pass_their_role(fmu_paths, folder):
     assert failed == {}
     assert results["contract"].status == results["physics"].status == "pass"
     assert results["state"].status == "pass", results["state"].figure
-    assert "can stand in for ours in eccentric_mass, motor_fault, paper_simulation, " \
-           "wind_damaged_prop" in results["contract"].figure
+    imu = ("eccentric_mass_imu, motor_fault_imu, paper_simulation_imu, "
+           "wind_damaged_prop_imu")
+    stands_in = imu if folder == "imu_ahrs" else (
+        "eccentric_mass, eccentric_mass_imu, motor_fault, motor_fault_imu, paper_simulation, "
+        "paper_simulation_imu, wind_damaged_prop, wind_damaged_prop_imu")
+    assert results["contract"].figure.endswith(f"can stand in for ours in {stands_in}")
     if folder == "motor_prop":
         # at the start (hover) duty each rotor carries m g / 4 = 78.48 N / 4 (airframe.py)
         assert "19.62, 19.62, 19.62, 19.62 N" in results["physics"].figure
@@ -162,9 +167,10 @@ def test_exit_status_and_one_line_errors(fmu_file, tmp_path):
     assert run.returncode == 2
     assert "--start-values gain: no variable of that name in StepCounter" in run.stderr
 
-    run = cosim("check", counter, "--as", "imu_ahrs")     # a role whose FMU is not there yet
-    assert run.returncode == 2 and run.stdout == ""
-    assert "--as imu_ahrs: this installation has no fmus/imu_ahrs/interface.py" in run.stderr
+    run = cosim("check", counter, "--as", "imu_ahrs")     # an FMU that is not an IMU
+    assert run.returncode == 1
+    assert "FAIL  contract     role imu_ahrs: missing 19 required: rho[1..3], omega[1..3], " \
+           "specific_force[1..3], rho_est[1..3]" in run.stdout
 
     gutted = tmp_path / "NoBinary.fmu"
     with zipfile.ZipFile(counter) as src, zipfile.ZipFile(gutted, "w") as dst:

@@ -25,6 +25,7 @@ from cosim.build import FMU_NAMES
 PARAMETERS = {"dryden_wind": {"W20": 15.0},
               "rigid_body": {"attitude_noise_std": 1e-3, "rate_noise_std": 1e-2},
               "motor_prop": {}, "ftadrc_controller": {},
+              "imu_ahrs": {"seed": 7},               # its default noise and bias walk on
               # a square wave and a timed setting inside the rerun window (0.1-0.2 s)
               "signals": {"kind[1]": 1, "amplitude[1]": 1.0, "period[1]": 0.03,
                           "event_channel[1]": 2, "event_time[1]": 0.15, "event_value[1]": 3.0}}

@@ -234,5 +234,18 @@ def sanity_dryden_wind(job, progress) -> dict:
 
 
 def sanity_imu_ahrs(job, progress) -> dict:
-    """No cheap physics yet for this role: its contract is checked, nothing more."""
-    return result(None, "no physical sanity check for imu_ahrs yet")
+    """Level and at rest (the start values: specific force (0, 0, -g)) for 0.2 s: the
+    accelerometer averages -g on z, the gyro about 0, the estimate stays level."""
+    names = ([f"accel[{i}]" for i in (1, 2, 3)] + [f"gyro[{i}]" for i in (1, 2, 3)]
+             + [f"rho_est[{i}]" for i in (1, 2, 3)])
+    progress("running 0.2 s level and at rest")
+    rows = _run(job, {}, 0.2, names, "imu")
+    mean = [sum(r[i] for r in rows) / len(rows) for i in range(6)]
+    tilt = max(abs(r[i]) for r in rows for i in range(6, 9))
+    g = 9.80665
+    ok = (abs(mean[2] + g) <= 0.05 and max(abs(x) for x in mean[:2]) <= 0.05
+          and max(abs(x) for x in mean[3:6]) <= 0.01 and tilt <= 1e-3)
+    return result(ok, f"at rest 0.2 s: mean accel ({mean[0]:.3g}, {mean[1]:.3g}, {mean[2]:.5g}) "
+                      f"m/s2 (allowed -g +- 0.05 on z), mean |gyro| <= "
+                      f"{max(abs(x) for x in mean[3:6]):.2g} rad/s (allowed 0.01), max |rho_est| "
+                      f"{tilt:.2g} (allowed 1e-3)")
