@@ -1,4 +1,4 @@
-"""Build the four FMUs from source with pythonfmu, then annotate their model descriptions.
+"""Build the project's FMUs from source with pythonfmu, then annotate their model descriptions.
 
 Each FMU bundles the whole `fmus` package as a pythonfmu project file (docs/layout.md#bundling),
 so it needs nothing of this checkout at run time, only a Python with numpy. Because every FMU

@@ -123,7 +123,7 @@ def make_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="cosim", description="FTADRC quadrotor attitude co-simulation")
     sub = p.add_subparsers(dest="command", required=True)
 
-    b = sub.add_parser("build", help="build the four FMUs (only those whose sources changed)")
+    b = sub.add_parser("build", help="build the FMUs (only those whose sources changed)")
     b.add_argument("--out", type=Path, default=None,
                    help="output folder [the per-user cache, ~/.cache/quadrotor-cosim/fmus/<digest>]")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
