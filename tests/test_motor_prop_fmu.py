@@ -188,3 +188,34 @@ def test_communication_step_independence_through_fmu(path):
         results.append(np.array(f.get_vector("rotor_speed", 4) + f.get_vector("thrust", 4)))
         f.close()
     assert np.max(np.abs(results[0] / results[1] - 1)) < 1e-12
+
+
+@pytest.mark.parametrize("params", [{}, {"initial_rotor_speed[2]": 400.0,
+                                         "tip_loss_fraction[3]": 0.1}])
+def test_outputs_at_initialisation_are_the_steady_state_it_starts_in(path, params):
+    """Outputs valid right after initialisation, whatever duty the importer set before its
+    controller was initialised (the master feeds the controller's duty, 0 before it is
+    initialised): the governor starts in the steady state of `initial_rotor_speed`, so voltage
+    and current at t = 0 are Eq. 9 with dOmega/dt = 0, `u = R_M (Q/K_T + i0) + Omega/K_v`, and
+    agree with the outputs after a 1 ms step at the duty of that speed. Static air and the
+    state an exact equilibrium of the governor: they agree to round-off (1e-12 relative; the
+    old outputs were 0 V and -53.5 A)."""
+    f = open_fmu(path, "mp_init")
+    try:
+        f.init({**params, **{f"duty[{i}]": 0.0 for i in range(1, 5)}})
+        w0 = f.get_vector("rotor_speed", 4)
+        at_init = outputs(f)
+        kt = 30.0 / (math.pi * airframe.KV_RPM_PER_V)      # K_T = 1/K_v, N m/A
+        rm, i0 = airframe.MOTOR_RESISTANCE, airframe.NO_LOAD_CURRENT
+        for i in range(4):
+            u = rm * (at_init["drag_torque"][i] / kt + i0) + w0[i] * kt
+            assert at_init["voltage"][i] == pytest.approx(u, rel=1e-12)
+            assert at_init["current"][i] == pytest.approx((u - w0[i] * kt) / rm, rel=1e-12)
+        assert at_init["voltage"][0] > 15.0                     # not the 0 V of duty 0
+        f.set_vectors({"duty": [w / airframe.rotor_speed_max() for w in w0]})
+        f.step(1e-3)
+        after = outputs(f)
+        for name in OUTPUTS[:6]:
+            assert after[name] == pytest.approx(at_init[name], rel=1e-12), name
+    finally:
+        f.close()

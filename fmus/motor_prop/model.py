@@ -366,7 +366,10 @@ class MotorPropModel:
         self._lam_guess = None
         self._set_inputs(duty, wind_ned, rho, omega, effectiveness)
         self._aero(self.omega_r)
-        self._publish()
+        # outputs valid right after initialisation: those of the steady state the model starts
+        # in, whatever duty an importer has set before its controller was initialised (the
+        # duty takes effect from the first step on)
+        self._publish(at_rest=True)
         self._kernel = None
         if kernel_lib is not None and self.tables is not None:
             self._kernel = kernel.MotorKernel(kernel_lib, self._kernel_constants(),
@@ -443,10 +446,12 @@ class MotorPropModel:
             ct, cq = cta.tolist(), cqa.tolist()
         self.lambda_c, self.mu, self.ct, self.cq = lcs, mus, ct, cq
 
-    def _publish(self):
+    def _publish(self, at_rest: bool = False):
         """Outputs at the current state. The governor's voltage is its law at the state,
         `u = clip(u_ff + K_p (Omega_ref - Omega) + I, 0, V_batt)` with
-        `u_ff = R_M ((J_r dOmega_ref/dt + k_Q Omega_ref^2)/K_T + i0) + Omega_ref/K_v`."""
+        `u_ff = R_M ((J_r dOmega_ref/dt + k_Q Omega_ref^2)/K_T + i0) + Omega_ref/K_v`.
+        `at_rest` (at initialisation, speed ESC): the reference at rest, `dOmega_ref/dt = 0`,
+        as in the steady state the governor starts in (its command is the initial speed)."""
         o = self.out
         p = self.params
         speed_mode = p.esc_mode == ESC_SPEED
@@ -457,7 +462,7 @@ class MotorPropModel:
         for i, (w, x, y, r, ct, cq) in enumerate(zip(self.omega_r, self.integ, self.ref,
                                                       self.command, self.ct, self.cq)):
             if speed_mode:
-                ydot = wb * (r * wmax - y)
+                ydot = 0.0 if at_rest else wb * (r * wmax - y)
                 u = (rm * ((jr * ydot + kq0 * y * y) / kt + i0) + y * inv_kv) + kp * (y - w) + x
                 u = 0.0 if u < 0.0 else (vb if u > vb else u)
             else:
