@@ -508,3 +508,15 @@ def test_controller_outputs_on_the_short_branch_give_branch_free_truth():
     truth_short = fl.disturbance_torque_truth(rho2, tuple(rdd_true), out.mu, tuple(I_NOM))
     truth_shadow = fl.e_inv_apply(*rho_sel, *(rdd_s - mu_s), *I_NOM)
     np.testing.assert_allclose(truth_short, truth_shadow, rtol=1e-6, atol=1e-8)
+
+
+@pytest.mark.parametrize("w", [5e-324, 1e-120])
+def test_tiny_linear_zone_bandwidth_caps_the_zone_at_delta(w):
+    """`e_lin = L / w^3`, capped at delta (fteso.py): for a bandwidth whose cube underflows to
+    0 the zone is delta, as it is for any w below (L/delta)^(1/3) = 36.8 rad/s, instead of a
+    ZeroDivisionError (found by tests/test_fmu_properties.py: the controller FMU crashed in
+    initialisation with lin_bandwidth = 5e-324)."""
+    g = FtesoAxisGains.design(100.0, 2e-3, 0.5, 1e-3, 0.5, w)
+    assert g.e_lin == 2e-3
+    assert FtesoAxisGains.design(100.0, 2e-3, 0.5, 1e-3, 0.5, 30.0).e_lin == 2e-3
+    assert FtesoAxisGains.design(100.0, 2e-3, 0.5, 1e-3, 0.5, 0.0).e_lin == 0.0   # off

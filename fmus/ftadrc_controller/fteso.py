@@ -98,7 +98,8 @@ class FtesoAxisGains:
         # Levant's branch linearised below e_lin, where its secant gains make a linear observer
         # with poles of modulus 1.0585 w (at most hpole_max / h)
         w_lin = min(lin_bandwidth, hpole_max / (POLE_MODULUS * h))
-        e_lin = bound_l / w_lin ** 3 if w_lin > 0.0 else 0.0
+        w3 = w_lin ** 3                  # 0.0 for a tiny w_lin: the zone is then capped at delta
+        e_lin = (bound_l / w3 if w3 > 0.0 else math.inf) if w_lin > 0.0 else 0.0
         return cls(delta=delta, epsilon=epsilon,
                    a1=l1 * bound_l ** (1.0 / 3.0), a2=l2 * bound_l ** (2.0 / 3.0), a3=l3 * bound_l,
                    u1=l1 * w0, u2=l2 * w0 * w0, u3=l3 * w0 ** 3,
