@@ -38,10 +38,12 @@ def annotate(xml_text: bytes, variables: Sequence[Variable], model_description: 
             typed.set("unit", v.unit)
             if v.unit not in used_units:
                 used_units.append(v.unit)
-        if v.min is not None:
-            typed.set("min", _fmt(v.min) if v.kind == "Real" else str(int(v.min)))
-        if v.max is not None:
-            typed.set("max", _fmt(v.max) if v.kind == "Real" else str(int(v.max)))
+        lo = v.min if v.min is not None or v.limit is None else -v.limit
+        hi = v.max if v.max is not None or v.limit is None else v.limit
+        if lo is not None:
+            typed.set("min", _fmt(lo) if v.kind == "Real" else str(int(lo)))
+        if hi is not None:
+            typed.set("max", _fmt(hi) if v.kind == "Real" else str(int(hi)))
 
     _insert_unit_definitions(root, used_units)
     _write_initial_unknowns(root, scalars)

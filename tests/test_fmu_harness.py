@@ -22,6 +22,9 @@ interface = types.SimpleNamespace(
         *scalar("n", "parameter", "an Integer parameter", kind="Integer", start=2, min=0),
         *vector("a", 3, "input", "summands"),
         *scalar("y", "output", "sum"),
+        *scalar("b", "input", "a limited input", "N", limit=100.0),
+        *scalar("c", "input", "another one, same limit", "N", limit=100.0),
+        *scalar("k", "parameter", "divisor of the sum (0: division by zero)", start=1.0),
     ),
 )
 
@@ -34,9 +37,10 @@ class Adder(TableSlave):
         self.put("y", 0.0)
 
     def advance(self, t, h):
-        self.steps += 1
         a = self.get("a")
-        self.put("y", a[0] + a[1] + a[2])
+        y = (a[0] + a[1] + a[2]) / self.get("k")     # k = 0: ZeroDivisionError, state kept
+        self.steps += 1
+        self.put("y", y)
 
 
 def make() -> Adder:
@@ -115,3 +119,45 @@ def test_nan_input_at_initialisation_is_rejected_there():
     assert "input a[2] = nan" in slave.setup_error
     assert math.isnan(slave.get("y"))
     assert slave.do_step(0.0, 1e-3) is False
+
+
+@pytest.mark.parametrize("value, ok", [(100.0, True), (-100.0, True), (100.00000000000001, False),
+                                       (-1e300, False)])
+def test_input_beyond_its_limit_is_rejected_and_named(value, ok):
+    """`Variable.limit`: an input of larger magnitude makes doStep fmi2Discard, message naming
+    it, its value, the time and the allowed range; the limit itself is allowed."""
+    s = make()
+    s.set_real([s.index["c"][0]], [value])
+    assert s.do_step(0.25, 0.1) is ok
+    assert s.steps == (1 if ok else 0)
+    if not ok:
+        assert s.log_queue[-1].msg.endswith(
+            f"input c = {value!r} N at t = 0.25 s; allowed: -100 to 100 N")
+
+
+def test_arithmetic_error_in_a_step_is_a_discard_with_the_reason():
+    """A ZeroDivisionError (or OverflowError) from the model: fmi2Discard with its message
+    and the state kept, not an exception that pythonfmu turns into fmi2Fatal."""
+    s = Adder(instance_name="div")
+    s.set_real([s.index["k"][0]], [0.0])
+    s.exit_initialization_mode()
+    assert s.ready
+    s.set_real([1], [1.0])
+    assert s.do_step(0.0, 0.1) is False
+    assert "at t = 0 s: float division by zero" in s.log_queue[-1].msg
+    assert s.steps == 0 and s.get("y") == 0.0
+
+
+class NanAtInit(Adder):
+    def setup_model(self):
+        super().setup_model()
+        self.put("y", math.nan)
+
+
+def test_non_finite_output_at_initialisation_rejects_the_parameters():
+    """Parameters within their bounds that still give a NaN output: rejected in
+    fmi2ExitInitializationMode with the output named, and every doStep then discarded."""
+    s = NanAtInit(instance_name="nan_out")
+    s.exit_initialization_mode()
+    assert "invalid parameters: output y = nan at initialisation" in s.setup_error
+    assert s.do_step(0.0, 1e-3) is False

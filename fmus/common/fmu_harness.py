@@ -30,10 +30,12 @@ Values live in one flat list `self.values`, indexed by value reference (= index 
 `get(base)` returns a float (scalar) or list (vector), `put(base, v)` writes one.
 
 Errors (pythonfmu 0.7.0 can return only fmi2OK, fmi2Discard and fmi2Fatal, ERRATA F3):
-- a non-finite input, or a `ValueError` raised by `advance`, is logged with FMU, variable, value
+- a non-finite input, an input beyond its `limit`, or a `ValueError` (or `ArithmeticError`)
+  raised by `advance`, is logged with FMU, variable, value
   and time at status error, and `doStep` returns fmi2Discard; the state is left as it was before
   the step, so nothing already computed is lost;
-- a parameter out of its table bounds, non-finite, or a `ValueError` from `setup_model`, is logged
+- a parameter out of its table bounds, non-finite, a `ValueError` (or `ArithmeticError`) from
+  `setup_model`, or a non-finite output after it, is logged
   at status error during fmi2ExitInitializationMode, the outputs are set to NaN, and every
   `doStep` then returns fmi2Discard with the same message. We do not raise there: pythonfmu turns
   an exception into fmi2Fatal, after which FMI allows no further call on any instance, and
@@ -73,6 +75,12 @@ class TableSlave(Fmi2Slave):
         self._inputs = [i for i, v in enumerate(table) if v.causality == "input"]
         self._params = [i for i, v in enumerate(table) if v.causality == "parameter"]
         self._gather_inputs = _gatherer(self._inputs)
+        # inputs with a `limit`, grouped by it: (limit, gatherer) for one max/min per group
+        limited: dict[float, list[int]] = {}
+        for i in self._inputs:
+            if table[i].limit is not None:
+                limited.setdefault(float(table[i].limit), []).append(i)
+        self._limited = [(lim, _gatherer(idx)) for lim, idx in limited.items()]
         # value references that fmi2GetReal / fmi2SetReal may use (the fast paths below)
         self._real_refs = frozenset(i for i, v in enumerate(table) if v.kind == "Real")
         self._real_settable = frozenset(i for i, v in enumerate(table)
@@ -211,19 +219,31 @@ class TableSlave(Fmi2Slave):
         return acc
 
     def _input_problem(self, t: float) -> str | None:
-        """What is wrong with the inputs (the first non-finite one), or None.
+        """What is wrong with the inputs (the first non-finite one, else the first beyond its
+        `limit`), or None.
 
         A sum of doubles is finite only if every term is (inf and nan propagate), so a finite
         sum clears all inputs at once; a non-finite one (a bad input, or finite inputs whose sum
-        overflowed) is decided input by input."""
+        overflowed) is decided input by input. Limits: one max and min per group of inputs
+        with the same limit (all finite by then)."""
         gather = self._gather_inputs
-        if gather is not None and not math.isfinite(sum(gather(self.values))):
+        values = self.values
+        if gather is not None and not math.isfinite(sum(gather(values))):
             for i in self._inputs:
-                x = self.values[i]
+                x = values[i]
                 if not math.isfinite(x):
                     v = self.table[i]
                     unit = f" {v.unit}" if v.unit else ""
                     return f"input {v.name} = {x!r}{unit} at t = {t:.6g} s; allowed: a finite number"
+        for lim, group in self._limited:
+            g = group(values)
+            if max(g) > lim or min(g) < -lim:
+                for i in self._inputs:
+                    v = self.table[i]
+                    if v.limit is not None and abs(values[i]) > v.limit:
+                        unit = f" {v.unit}" if v.unit else ""
+                        return (f"input {v.name} = {values[i]!r}{unit} at t = {t:.6g} s; "
+                                f"allowed: -{v.limit:g} to {v.limit:g}{unit}")
         return None
 
     def exit_initialization_mode(self):
@@ -240,10 +260,21 @@ class TableSlave(Fmi2Slave):
             return
         try:
             self.setup_model()
-        except ValueError as exc:
+        except (ValueError, ArithmeticError) as exc:   # ZeroDivisionError, OverflowError too
             self._reject_setup(f"invalid parameters: {exc}")
             return
+        problem = self._output_problem()
+        if problem:  # parameters the bounds let through but the model cannot work with
+            self._reject_setup(f"invalid parameters: {problem} at initialisation")
+            return
         self.ready = True
+
+    def _output_problem(self) -> str | None:
+        """The first non-finite Real output, or None."""
+        for i, v in enumerate(self.table):
+            if v.causality == "output" and v.kind == "Real" and not math.isfinite(self.values[i]):
+                return f"output {v.name} = {self.values[i]!r}"
+        return None
 
     def _reject_setup(self, message: str) -> None:
         self.fail(message)
@@ -269,7 +300,7 @@ class TableSlave(Fmi2Slave):
             return False
         try:
             self.advance(current_time, step_size)
-        except ValueError as exc:
+        except (ValueError, ArithmeticError) as exc:
             self.fail(f"at t = {current_time:.6g} s: {exc}")
             return False
         return True

@@ -45,6 +45,15 @@ UNITS: dict[str, dict[str, float]] = {
     "rpm/V": {"kg": -1, "m": -2, "s": 2, "A": 1, "rad": 1, "factor": 0.10471975511965977},
 }
 
+# Input limits (`Variable.limit`): magnitudes far beyond any flight of this vehicle, below which
+# the models' arithmetic stays finite (squares of 1e6 are 1e12, not inf). Beyond them a step is
+# discarded with a message instead of overflowing somewhere inside (tests/test_fmu_properties.py).
+MRP_LIMIT = 1e6          # |rho_i|: 1e6 is an attitude 4e-6 rad short of a full turn
+RATE_LIMIT = 1e4         # rad/s: body rates and rotor speeds (the rotors top out near 580)
+WIND_LIMIT = 1e3         # m/s
+FORCE_LIMIT = 1e4        # N: a rotor of this vehicle gives at most about 28
+TORQUE_LIMIT = 1e4       # N m
+
 
 @dataclass(frozen=True)
 class Variable:
@@ -59,6 +68,9 @@ class Variable:
     max: float | None = None
     kind: Kind = "Real"
     discrete: bool = False  # an output that only changes at sample instants (controller)
+    # inputs: the largest magnitude the model is defined for; fmi2DoStep discards a step with
+    # an input beyond it (written as min/max of the model description where those are unset)
+    limit: float | None = None
 
     def __post_init__(self):
         if self.unit not in UNITS:
