@@ -59,6 +59,7 @@ then there (tests/test_native_kernels.py compares the two bit for bit).
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, fields
 
@@ -284,6 +285,17 @@ def stack_blades(blades: list[bemt.Blade]) -> bemt.Blade:
                       blade_count=blades[0].blade_count)
 
 
+@functools.lru_cache(maxsize=16)
+def coefficient_table(table: bemt.BladeTable, blade_count: int, elements: int, tip_loss: float,
+                      lift_slope: float, drag_coefficient: float) -> bemt.CoefficientTable:
+    """The fast mode's table of one rotor (read only, so models share it): its 2501 BEMT solves
+    take most of an initialisation (~90 ms), which a process that initialises the same rotor
+    again (the cases of a scenario, an importer's fmi2Reset) need not repeat."""
+    blade = bemt.discretise(table, blade_count, elements, tip_loss)
+    return bemt.CoefficientTable(blade, lift_slope, drag_coefficient, LAMBDA_C_RANGE, MU_RANGE,
+                                 *TABLE_SHAPE)
+
+
 @dataclass
 class RotorOutputs:
     thrust: list = field(default_factory=lambda: [0.0] * ROTORS)
@@ -316,13 +328,9 @@ class MotorPropModel:
         intact = cache.get(0.0) or bemt.discretise(table, p.blade_count, p.blade_elements, 0.0)
         self.static_intact = bemt.static_coefficients(intact, p.lift_slope, p.drag_coefficient)
         if p.bemt_mode == BEMT_FAST:
-            tables: dict[float, bemt.CoefficientTable] = {}
-            for d in p.tip_loss_fraction:
-                if d not in tables:
-                    tables[d] = bemt.CoefficientTable(
-                        cache[d], p.lift_slope, p.drag_coefficient, LAMBDA_C_RANGE, MU_RANGE,
-                        *TABLE_SHAPE)
-            self.tables = bemt.RotorTables([tables[d] for d in p.tip_loss_fraction])
+            self.tables = bemt.RotorTables([
+                coefficient_table(table, p.blade_count, p.blade_elements, d, p.lift_slope,
+                                  p.drag_coefficient) for d in p.tip_loss_fraction])
             self._stacked = None
         else:
             self.tables = None
