@@ -154,7 +154,7 @@ def test_nan_duty_is_discarded_with_message_and_state_kept(fmu):
     ("battery_voltage", 0.0, "battery_voltage = 0.0; allowed: > 0"),
     ("tip_loss_fraction[3]", 0.7, "tip_loss_fraction[3] = 0.7; allowed: <= 0.5"),
     ("esc_mode", 3, "esc_mode = 3; allowed: <= 1"),
-    ("max_substep", 0.0, "max_substep = 0.0; allowed: > 0"),
+    ("max_substep", 0.0, "max_substep = 0.0 s; allowed: >= 1e-06 s"),
 ])
 def test_invalid_parameter_is_rejected_with_message(path, name, value, text):
     """A negative battery voltage (table bound) or a zero one (model validation): the FMU logs an

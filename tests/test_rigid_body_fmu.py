@@ -130,9 +130,10 @@ def test_nan_input_is_discarded_with_message_and_state_kept(fmu):
 
 
 @pytest.mark.parametrize("name, value, text", [
-    ("inertia[3]", 0.0, "inertia[3] = 0.0 kg.m2; allowed: > 0"),
-    ("inertia[1]", -0.1, "inertia[1] = -0.1 kg.m2; allowed: >= 0"),
-    ("max_substep", 0.0, "max_substep = 0.0 s; allowed: > 0"),
+    ("inertia[3]", 0.0, "inertia[3] = 0.0 kg.m2; allowed: >= 1e-06 kg.m2"),
+    ("inertia[1]", -0.1, "inertia[1] = -0.1 kg.m2; allowed: >= 1e-06 kg.m2"),
+    ("max_substep", 0.0, "max_substep = 0.0 s; allowed: >= 1e-06 s"),
+    ("eccentric_mass", 1e300, "eccentric_mass = 1e+300 kg; allowed: <= 1000 kg"),
 ])
 def test_invalid_parameter_is_rejected_with_message(path, name, value, text):
     """A non-positive inertia: fmi2ExitInitializationMode logs an fmi2Error naming the variable

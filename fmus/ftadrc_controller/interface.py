@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from fmus.common import airframe
-from fmus.common.interface import scalar, vector
+from fmus.common.interface import MRP_LIMIT, RATE_LIMIT, scalar, vector
 from fmus.ftadrc_controller.controller import FtadrcParams
 
 MODEL_NAME = "FtadrcController"
@@ -18,8 +18,10 @@ _OUT = dict(discrete=True)
 
 VARIABLES = (
     # -- inputs
-    *vector("rho_meas", 3, "input", "Measured attitude MRP, body (FRD) relative to earth (NED)"),
-    *vector("omega_meas", 3, "input", "Measured body angular rate", "rad/s"),
+    *vector("rho_meas", 3, "input", "Measured attitude MRP, body (FRD) relative to earth (NED)",
+            limit=MRP_LIMIT),
+    *vector("omega_meas", 3, "input", "Measured body angular rate", "rad/s",
+            limit=RATE_LIMIT),
     *vector("euler_ref", 3, "input", "Attitude reference: roll, pitch, yaw (ZYX)", "rad"),
     *scalar("thrust_ref", "input", "Collective thrust reference F of Eq. 49 (default: hover)",
             "N", airframe.HOVER_THRUST, min=0.0),
@@ -57,15 +59,15 @@ VARIABLES = (
     *scalar("algorithm", "parameter", "0 = FTADRC, 1 = conventional ADRC (ERRATA B1)", "",
             _P.algorithm, kind="Integer", min=0, max=1),
     *scalar("sample_period", "parameter", "Controller sample period (> 0)", "s",
-            _P.sample_period, min=0.0),
+            _P.sample_period, min=1e-6, max=1.0),
     *vector("inertia_nominal", 3, "parameter", "Nominal inertia the controller assumes "
             "(Table 3 nominal column, > 0)", "kg.m2", _P.inertia_nominal, min=0.0),
     *scalar("arm_length", "parameter", "Arm length l of Eq. 49 (> 0)", "m", _P.arm_length,
             min=0.0),
     *scalar("lambda_T", "parameter", "Rotor thrust at duty 1, lambda_T of Eq. 50 (> 0)", "N",
-            _P.lambda_T, min=0.0),
+            _P.lambda_T, min=1e-3, max=1e4),
     *scalar("lambda_Q", "parameter", "Rotor drag torque at duty 1, lambda_Q of Eq. 50 (> 0)",
-            "N.m", _P.lambda_Q, min=0.0),
+            "N.m", _P.lambda_Q, min=1e-5, max=1e3),
     *scalar("collective_margin", "parameter", "Share of thrust_ref the allocator may move to "
             "fit the yaw torque", "", _P.collective_margin, min=0.0, max=1.0),
     *vector("C", 3, "parameter", "Sliding-surface slopes C (Table 4, > 0)", "1/s", _P.C,
@@ -85,14 +87,14 @@ VARIABLES = (
     *scalar("epsilon", "parameter", "FTESO uniform-branch exponent offset (Eq. 29)", "",
             _P.epsilon, min=0.0),
     *scalar("hpole_max", "parameter", "FTESO growth cap: max sample period x pole (ERRATA O4)",
-            "", _P.hpole_max, min=0.0),
+            "", _P.hpole_max, min=1e-3, max=2.0),
     *vector("lin_bandwidth", 3, "parameter", "FTESO small-error linear zone: bandwidth of the "
             "linear observer Levant's branch becomes below e_lin = L / w^3 (capped at "
             "hpole_max / (1.0585 sample_period))", "rad/s", _P.lin_bandwidth, min=0.0),
     *scalar("actuator_tau", "parameter", "Time constant of an actuator model on the observers' "
             "input (0: off, the paper's structure)", "s", _P.actuator_tau, min=0.0),
     *vector("td_r", 3, "parameter", "Tracking differentiator acceleration bound r (Eq. 35)",
-            "1/s2", _P.td_r, min=0.0),
+            "1/s2", _P.td_r, min=1e-6, max=1e6),
     *scalar("td_h0", "parameter", "Tracking differentiator filter factor h0 (>= sample_period)",
             "s", _P.td_h0, min=0.0),
     *vector("adrc_omega_o", 3, "parameter", "ADRC: linear ESO bandwidth", "rad/s",

@@ -4,7 +4,7 @@ Parameter names equal the fields of `model.MotorPropParams` (vector fields <-> `
 """
 from __future__ import annotations
 
-from fmus.common.interface import scalar, vector
+from fmus.common.interface import MRP_LIMIT, RATE_LIMIT, WIND_LIMIT, scalar, vector
 from fmus.motor_prop.model import (BEMT_EXACT, BEMT_FAST, ESC_SPEED, ESC_VOLTAGE,
                                    MotorPropParams)
 
@@ -29,9 +29,12 @@ VARIABLES = (
             "ESC command r, clipped to [0, 1]; speed ESC: Omega_cmd = r rotor_speed_max; "
             "voltage ESC: u = r battery_voltage (start: hover duty of the initial speed)", "",
             HOVER_DUTY, min=0.0, max=1.0),
-    *vector("wind_ned", 3, "input", "Wind velocity at the vehicle, earth frame NED", "m/s"),
-    *vector("rho", 3, "input", "Attitude MRP, body (FRD) relative to earth (NED)", ""),
-    *vector("omega", 3, "input", "Body angular rate (hubs move with omega x r_i)", "rad/s"),
+    *vector("wind_ned", 3, "input", "Wind velocity at the vehicle, earth frame NED", "m/s",
+            limit=WIND_LIMIT),
+    *vector("rho", 3, "input", "Attitude MRP, body (FRD) relative to earth (NED)", "",
+            limit=MRP_LIMIT),
+    *vector("omega", 3, "input", "Body angular rate (hubs move with omega x r_i)", "rad/s",
+            limit=RATE_LIMIT),
     *vector("effectiveness", 4, "input",
             "Actuator effectiveness multiplying the clipped duty, clipped to [0, 1] "
             "(1 healthy, 0.7 a 30 % loss)", "", 1.0, min=0.0, max=1.0),
@@ -53,29 +56,29 @@ VARIABLES = (
             ""),
     # -- parameters ---------------------------------------------------------------------------
     *scalar("battery_voltage", "parameter", "Battery voltage V_batt (> 0; 6S charged, estimate)",
-            "V", _P.battery_voltage, min=0.0),
+            "V", _P.battery_voltage, min=0.0, max=1e4),
     *scalar("kv_rpm_per_V", "parameter", "Motor velocity constant K_v (Table 3, > 0)", "rpm/V",
-            _P.kv_rpm_per_V, min=0.0),
+            _P.kv_rpm_per_V, min=1.0, max=1e5),
     *scalar("motor_resistance", "parameter", "Motor equivalent resistance R_M (Table 3, > 0)",
-            "ohm", _P.motor_resistance, min=0.0),
+            "ohm", _P.motor_resistance, min=1e-4, max=1e3),
     *scalar("no_load_current", "parameter", "No-load current i0 of Eq. 9 (estimate)", "A",
-            _P.no_load_current, min=0.0),
+            _P.no_load_current, min=0.0, max=1e3),
     *scalar("rotor_inertia", "parameter", "Rotor (propeller + bell) inertia J_r (> 0, estimate)",
-            "kg.m2", _P.rotor_inertia, min=0.0),
+            "kg.m2", _P.rotor_inertia, min=1e-7, max=1e2),
     *scalar("rotor_radius", "parameter",
             "Propeller radius R (> 0); Table 2's blade shape is scaled to it", "m",
-            _P.rotor_radius, min=0.0),
+            _P.rotor_radius, min=0.0, max=10.0),
     *scalar("blade_count", "parameter", "Number of blades N_b", "", _P.blade_count, min=1,
             max=8, kind="Integer"),
     *scalar("air_density", "parameter", "Air density (Table 1, > 0)", "kg/m3", _P.air_density,
-            min=0.0),
+            min=0.0, max=100.0),
     *scalar("lift_slope", "parameter",
             "Blade lift-curve slope C_la per rad (> 0); default from the Eq. 14 calibration "
             "for 40 elements (the paper's 23.91 is not reproducible, ERRATA P1)", "",
-            _P.lift_slope, min=0.0),
+            _P.lift_slope, min=0.0, max=100.0),
     *scalar("drag_coefficient", "parameter",
             "Blade profile drag coefficient C_d; default from the Eq. 14 calibration", "",
-            _P.drag_coefficient, min=0.0),
+            _P.drag_coefficient, min=0.0, max=10.0),
     *scalar("blade_elements", "parameter",
             "Number N of blade elements of Eq. 12 (the calibration is for 40)", "",
             _P.blade_elements, min=2, max=1000, kind="Integer"),
@@ -94,19 +97,19 @@ VARIABLES = (
             max=1, kind="Integer"),
     *scalar("rotor_speed_max", "parameter",
             "Speed ESC: rotor speed commanded by duty 1 (> 0; default 95 % of the top steady "
-            "speed at full voltage)", "rad/s", _P.rotor_speed_max, min=0.0),
+            "speed at full voltage)", "rad/s", _P.rotor_speed_max, min=0.0, max=RATE_LIMIT),
     *scalar("governor_bandwidth", "parameter",
             "Speed ESC: closed-loop bandwidth omega_b of the PI governor, small steps settle "
             "as 1/(1 + s/omega_b) (> 0)", "rad/s", _P.governor_bandwidth, min=0.0),
     *vector("initial_rotor_speed", 4, "parameter",
             "Rotor speed at the start (default: hover of 8 kg); the governor starts in "
-            "steady state for it", "rad/s", _P.initial_rotor_speed, min=0.0),
+            "steady state for it", "rad/s", _P.initial_rotor_speed, min=0.0, max=RATE_LIMIT),
     *vector("tip_loss_fraction", 4, "parameter",
             "Damaged propeller: fraction of the blade radius cut off at the tip (0 healthy, "
             "<= 0.5); that rotor's BEMT spans the shorter blade with tip loss at the new tip",
             "", _P.tip_loss_fraction, min=0.0, max=0.5),
     *scalar("max_substep", "parameter", "Largest internal RK4 sub-step (> 0, <= 0.01)", "s",
-            _P.max_substep, min=0.0, max=0.01),
+            _P.max_substep, min=1e-6, max=0.01),
     # -- last, so that the value references above stay as they were --------------------------
     *scalar("compiled_step", "output",
             "1: each step runs the compiled kernel bundled for this platform (kernel.c, the "

@@ -1,7 +1,8 @@
 """FMI interface of the rigid_body FMU (names per DESIGN.md section 3)."""
 from __future__ import annotations
 
-from fmus.common.interface import scalar, vector
+from fmus.common.interface import (FORCE_LIMIT, RATE_LIMIT, TORQUE_LIMIT, scalar,
+                                   vector)
 from fmus.rigid_body.model import RigidBodyParams
 from fmus.rigid_body.sensors import SensorParams
 
@@ -22,13 +23,16 @@ _S = SensorParams()
 
 VARIABLES = (
     # -- inputs -------------------------------------------------------------------------------
-    *vector("thrust", 4, "input", "Rotor thrust along -z_b at the hub", "N"),
+    *vector("thrust", 4, "input", "Rotor thrust along -z_b at the hub", "N",
+            limit=FORCE_LIMIT),
     *vector("motor_torque", 4, "input",
             "Motor electromagnetic torque on its rotor along the spin axis; "
-            "the frame feels +spin_i times it about z_b", "N.m"),
+            "the frame feels +spin_i times it about z_b", "N.m", limit=TORQUE_LIMIT),
     *vector("rotor_speed", 4, "input",
-            "Rotor speed magnitude (spin sign from the airframe: 1,3 CCW from above)", "rad/s"),
-    *vector("tau_ext", 3, "input", "Extra disturbance torque, body frame", "N.m"),
+            "Rotor speed magnitude (spin sign from the airframe: 1,3 CCW from above)", "rad/s",
+            limit=RATE_LIMIT),
+    *vector("tau_ext", 3, "input", "Extra disturbance torque, body frame", "N.m",
+            limit=TORQUE_LIMIT),
     # -- outputs ------------------------------------------------------------------------------
     *vector("rho", 3, "output", "Attitude MRP, body (FRD) relative to earth (NED), |rho| <= 1",
             "", min=-1.0, max=1.0),
@@ -46,34 +50,35 @@ VARIABLES = (
     # -- parameters ---------------------------------------------------------------------------
     *vector("inertia", 3, "parameter",
             "Airframe principal inertia about x_b, y_b, z_b (Table 3 true), must be > 0",
-            "kg.m2", _P.inertia, min=0.0),
+            "kg.m2", _P.inertia, min=1e-6, max=1e4),
     *scalar("arm_length", "parameter", "Centre of mass to rotor hub distance l (> 0)", "m",
             _P.arm_length, min=0.0),
     *scalar("rotor_inertia", "parameter", "Rotor (propeller + bell) inertia J_r about its axis",
             "kg.m2", _P.rotor_inertia, min=0.0),
     *vector("initial_euler", 3, "parameter", "Initial roll, pitch, yaw (ZYX)", "rad",
             _P.initial_euler),
-    *vector("initial_omega", 3, "parameter", "Initial body rate", "rad/s", _P.initial_omega),
+    *vector("initial_omega", 3, "parameter", "Initial body rate", "rad/s", _P.initial_omega,
+            min=-RATE_LIMIT, max=RATE_LIMIT),
     *scalar("eccentric_mass", "parameter",
             "Eccentric point mass fixed to the frame (0: none); adds torque and inertia", "kg",
-            _P.eccentric_mass, min=0.0),
+            _P.eccentric_mass, min=0.0, max=1e3),
     *vector("eccentric_position", 3, "parameter",
             "Body-frame position of the eccentric mass from the centre of mass", "m",
-            _P.eccentric_position),
+            _P.eccentric_position, min=-100.0, max=100.0),
     *scalar("gravity", "parameter", "Gravity along +z NED acting on the eccentric mass", "m/s2",
             _P.gravity, min=0.0),
     *scalar("max_substep", "parameter", "Largest internal RK4 sub-step (> 0)", "s",
-            _P.max_substep, min=0.0),
+            _P.max_substep, min=1e-6),
     *scalar("attitude_noise_std", "parameter",
             "Attitude measurement error std, small body-axis rotation per axis", "rad",
-            _S.attitude_noise_std, min=0.0),
+            _S.attitude_noise_std, min=0.0, max=1.0),
     *scalar("rate_noise_std", "parameter", "Rate measurement noise std per axis", "rad/s",
-            _S.rate_noise_std, min=0.0),
+            _S.rate_noise_std, min=0.0, max=RATE_LIMIT),
     *vector("rate_bias", 3, "parameter", "Constant rate measurement bias", "rad/s",
-            _S.rate_bias),
+            _S.rate_bias, min=-RATE_LIMIT, max=RATE_LIMIT),
     *scalar("sensor_sample_time", "parameter",
             "Noise sample period; the error is held between samples (> 0)", "s",
-            _S.sensor_sample_time, min=0.0),
+            _S.sensor_sample_time, min=1e-6),
     *scalar("seed", "parameter", "Seed of the sensor noise stream", "", _S.seed, min=0,
             kind="Integer"),
 )
