@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from operator import itemgetter
 from types import ModuleType
 from typing import Any, Sequence
@@ -75,12 +76,9 @@ class TableSlave(Fmi2Slave):
         self._inputs = [i for i, v in enumerate(table) if v.causality == "input"]
         self._params = [i for i, v in enumerate(table) if v.causality == "parameter"]
         self._gather_inputs = _gatherer(self._inputs)
-        # inputs with a `limit`, grouped by it: (limit, gatherer) for one max/min per group
-        limited: dict[float, list[int]] = {}
-        for i in self._inputs:
-            if table[i].limit is not None:
-                limited.setdefault(float(table[i].limit), []).append(i)
-        self._limited = [(lim, _gatherer(idx)) for lim, idx in limited.items()]
+        # the smallest input limit (the largest double without any): see _input_problem
+        self._least_limit = min((float(table[i].limit) for i in self._inputs
+                                 if table[i].limit is not None), default=sys.float_info.max)
         # value references that fmi2GetReal / fmi2SetReal may use (the fast paths below)
         self._real_refs = frozenset(i for i, v in enumerate(table) if v.kind == "Real")
         self._real_settable = frozenset(i for i, v in enumerate(table)
@@ -222,28 +220,28 @@ class TableSlave(Fmi2Slave):
         """What is wrong with the inputs (the first non-finite one, else the first beyond its
         `limit`), or None.
 
-        A sum of doubles is finite only if every term is (inf and nan propagate), so a finite
-        sum clears all inputs at once; a non-finite one (a bad input, or finite inputs whose sum
-        overflowed) is decided input by input. Limits: one max and min per group of inputs
-        with the same limit (all finite by then)."""
+        One pass clears all inputs at once: a sum of magnitudes is at least each of them and is
+        NaN or inf if any is, so a sum within the smallest limit means every input is finite and
+        within its limit (in flight the inputs sum to far less). Otherwise (a bad input, or
+        large finite inputs) they are decided input by input."""
         gather = self._gather_inputs
+        if gather is None:
+            return None
         values = self.values
-        if gather is not None and not math.isfinite(sum(gather(values))):
-            for i in self._inputs:
-                x = values[i]
-                if not math.isfinite(x):
-                    v = self.table[i]
-                    unit = f" {v.unit}" if v.unit else ""
-                    return f"input {v.name} = {x!r}{unit} at t = {t:.6g} s; allowed: a finite number"
-        for lim, group in self._limited:
-            g = group(values)
-            if max(g) > lim or min(g) < -lim:
-                for i in self._inputs:
-                    v = self.table[i]
-                    if v.limit is not None and abs(values[i]) > v.limit:
-                        unit = f" {v.unit}" if v.unit else ""
-                        return (f"input {v.name} = {values[i]!r}{unit} at t = {t:.6g} s; "
-                                f"allowed: -{v.limit:g} to {v.limit:g}{unit}")
+        if sum(map(abs, gather(values))) <= self._least_limit:
+            return None
+        for i in self._inputs:
+            x = values[i]
+            if not math.isfinite(x):
+                v = self.table[i]
+                unit = f" {v.unit}" if v.unit else ""
+                return f"input {v.name} = {x!r}{unit} at t = {t:.6g} s; allowed: a finite number"
+        for i in self._inputs:
+            v = self.table[i]
+            if v.limit is not None and abs(values[i]) > v.limit:
+                unit = f" {v.unit}" if v.unit else ""
+                return (f"input {v.name} = {values[i]!r}{unit} at t = {t:.6g} s; "
+                        f"allowed: -{v.limit:g} to {v.limit:g}{unit}")
         return None
 
     def exit_initialization_mode(self):
