@@ -161,3 +161,12 @@ def test_non_finite_output_at_initialisation_rejects_the_parameters():
     s.exit_initialization_mode()
     assert "invalid parameters: output y = nan at initialisation" in s.setup_error
     assert s.do_step(0.0, 1e-3) is False
+
+
+def test_large_inputs_without_a_limit_are_accepted():
+    """The one-pass check (a sum of magnitudes within the smallest limit, 100 here) only
+    decides 'all good': a[1] = 1e5 has no limit and must pass input by input."""
+    s = make()
+    s.set_real([1, 2], [1e5, -2e5])
+    assert s.do_step(0.0, 0.1) is True
+    assert s.get_real([4]) == [-1e5]
