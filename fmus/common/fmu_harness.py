@@ -30,10 +30,12 @@ Values live in one flat list `self.values`, indexed by value reference (= index 
 `get(base)` returns a float (scalar) or list (vector), `put(base, v)` writes one.
 
 Errors (pythonfmu 0.7.0 can return only fmi2OK, fmi2Discard and fmi2Fatal, docs/layout.md#f3):
-- a non-finite input, or a `ValueError` raised by `advance`, is logged with FMU, variable, value
+- a non-finite input, an input beyond its `limit`, or a `ValueError` (or `ArithmeticError`)
+  raised by `advance`, is logged with FMU, variable, value
   and time at status error, and `doStep` returns fmi2Discard; the state is left as it was before
   the step, so nothing already computed is lost;
-- a parameter out of its table bounds, non-finite, or a `ValueError` from `setup_model`, is logged
+- a parameter out of its table bounds, non-finite, a `ValueError` (or `ArithmeticError`) from
+  `setup_model`, or a non-finite output after it, is logged
   at status error during fmi2ExitInitializationMode, the outputs are set to NaN, and every
   `doStep` then returns fmi2Discard with the same message. We do not raise there: pythonfmu turns
   an exception into fmi2Fatal, after which FMI allows no further call on any instance, and
@@ -44,6 +46,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from operator import itemgetter
 from types import ModuleType
 from typing import Any, Sequence
@@ -74,6 +77,9 @@ class TableSlave(Fmi2Slave):
         self._inputs = [i for i, v in enumerate(table) if v.causality == "input"]
         self._params = [i for i, v in enumerate(table) if v.causality == "parameter"]
         self._gather_inputs = _gatherer(self._inputs)
+        # the smallest input limit (the largest double without any): see _input_problem
+        self._least_limit = min((float(table[i].limit) for i in self._inputs
+                                 if table[i].limit is not None), default=sys.float_info.max)
         # value references that fmi2GetReal / fmi2SetReal may use (the fast paths below)
         self._real_refs = frozenset(i for i, v in enumerate(table) if v.kind == "Real")
         self._real_settable = frozenset(i for i, v in enumerate(table)
@@ -229,19 +235,31 @@ class TableSlave(Fmi2Slave):
         return bytes(data)         # decoded by _set_fmu_state, which has the instance
 
     def _input_problem(self, t: float) -> str | None:
-        """What is wrong with the inputs (the first non-finite one), or None.
+        """What is wrong with the inputs (the first non-finite one, else the first beyond its
+        `limit`), or None.
 
-        A sum of doubles is finite only if every term is (inf and nan propagate), so a finite
-        sum clears all inputs at once; a non-finite one (a bad input, or finite inputs whose sum
-        overflowed) is decided input by input."""
+        One pass clears all inputs at once: a sum of magnitudes is at least each of them and is
+        NaN or inf if any is, so a sum within the smallest limit means every input is finite and
+        within its limit (in flight the inputs sum to far less). Otherwise (a bad input, or
+        large finite inputs) they are decided input by input."""
         gather = self._gather_inputs
-        if gather is not None and not math.isfinite(sum(gather(self.values))):
-            for i in self._inputs:
-                x = self.values[i]
-                if not math.isfinite(x):
-                    v = self.table[i]
-                    unit = f" {v.unit}" if v.unit else ""
-                    return f"input {v.name} = {x!r}{unit} at t = {t:.6g} s; allowed: a finite number"
+        if gather is None:
+            return None
+        values = self.values
+        if sum(map(abs, gather(values))) <= self._least_limit:
+            return None
+        for i in self._inputs:
+            x = values[i]
+            if not math.isfinite(x):
+                v = self.table[i]
+                unit = f" {v.unit}" if v.unit else ""
+                return f"input {v.name} = {x!r}{unit} at t = {t:.6g} s; allowed: a finite number"
+        for i in self._inputs:
+            v = self.table[i]
+            if v.limit is not None and abs(values[i]) > v.limit:
+                unit = f" {v.unit}" if v.unit else ""
+                return (f"input {v.name} = {values[i]!r}{unit} at t = {t:.6g} s; "
+                        f"allowed: -{v.limit:g} to {v.limit:g}{unit}")
         return None
 
     def exit_initialization_mode(self):
@@ -258,10 +276,21 @@ class TableSlave(Fmi2Slave):
             return
         try:
             self.setup_model()
-        except ValueError as exc:
+        except (ValueError, ArithmeticError) as exc:   # ZeroDivisionError, OverflowError too
             self._reject_setup(f"invalid parameters: {exc}")
             return
+        problem = self._output_problem()
+        if problem:  # parameters the bounds let through but the model cannot work with
+            self._reject_setup(f"invalid parameters: {problem} at initialisation")
+            return
         self.ready = True
+
+    def _output_problem(self) -> str | None:
+        """The first non-finite Real output, or None."""
+        for i, v in enumerate(self.table):
+            if v.causality == "output" and v.kind == "Real" and not math.isfinite(self.values[i]):
+                return f"output {v.name} = {self.values[i]!r}"
+        return None
 
     def _reject_setup(self, message: str) -> None:
         self.fail(message)
@@ -287,7 +316,7 @@ class TableSlave(Fmi2Slave):
             return False
         try:
             self.advance(current_time, step_size)
-        except ValueError as exc:
+        except (ValueError, ArithmeticError) as exc:
             self.fail(f"at t = {current_time:.6g} s: {exc}")
             return False
         return True

@@ -59,6 +59,7 @@ then there (tests/test_native_kernels.py compares the two bit for bit).
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, fields
 
@@ -284,6 +285,17 @@ def stack_blades(blades: list[bemt.Blade]) -> bemt.Blade:
                       blade_count=blades[0].blade_count)
 
 
+@functools.lru_cache(maxsize=16)
+def coefficient_table(table: bemt.BladeTable, blade_count: int, elements: int, tip_loss: float,
+                      lift_slope: float, drag_coefficient: float) -> bemt.CoefficientTable:
+    """The fast mode's table of one rotor (read only, so models share it): its 2501 BEMT solves
+    take most of an initialisation (~90 ms), which a process that initialises the same rotor
+    again (the cases of a scenario, an importer's fmi2Reset) need not repeat."""
+    blade = bemt.discretise(table, blade_count, elements, tip_loss)
+    return bemt.CoefficientTable(blade, lift_slope, drag_coefficient, LAMBDA_C_RANGE, MU_RANGE,
+                                 *TABLE_SHAPE)
+
+
 @dataclass
 class RotorOutputs:
     thrust: list = field(default_factory=lambda: [0.0] * ROTORS)
@@ -316,13 +328,9 @@ class MotorPropModel:
         intact = cache.get(0.0) or bemt.discretise(table, p.blade_count, p.blade_elements, 0.0)
         self.static_intact = bemt.static_coefficients(intact, p.lift_slope, p.drag_coefficient)
         if p.bemt_mode == BEMT_FAST:
-            tables: dict[float, bemt.CoefficientTable] = {}
-            for d in p.tip_loss_fraction:
-                if d not in tables:
-                    tables[d] = bemt.CoefficientTable(
-                        cache[d], p.lift_slope, p.drag_coefficient, LAMBDA_C_RANGE, MU_RANGE,
-                        *TABLE_SHAPE)
-            self.tables = bemt.RotorTables([tables[d] for d in p.tip_loss_fraction])
+            self.tables = bemt.RotorTables([
+                coefficient_table(table, p.blade_count, p.blade_elements, d, p.lift_slope,
+                                  p.drag_coefficient) for d in p.tip_loss_fraction])
             self._stacked = None
         else:
             self.tables = None
@@ -366,7 +374,10 @@ class MotorPropModel:
         self._lam_guess = None
         self._set_inputs(duty, wind_ned, rho, omega, effectiveness)
         self._aero(self.omega_r)
-        self._publish()
+        # outputs valid right after initialisation: those of the steady state the model starts
+        # in, whatever duty an importer has set before its controller was initialised (the
+        # duty takes effect from the first step on)
+        self._publish(at_rest=True)
         self._kernel = None
         if kernel_lib is not None and self.tables is not None:
             self._kernel = kernel.MotorKernel(kernel_lib, self._kernel_constants(),
@@ -443,10 +454,12 @@ class MotorPropModel:
             ct, cq = cta.tolist(), cqa.tolist()
         self.lambda_c, self.mu, self.ct, self.cq = lcs, mus, ct, cq
 
-    def _publish(self):
+    def _publish(self, at_rest: bool = False):
         """Outputs at the current state. The governor's voltage is its law at the state,
         `u = clip(u_ff + K_p (Omega_ref - Omega) + I, 0, V_batt)` with
-        `u_ff = R_M ((J_r dOmega_ref/dt + k_Q Omega_ref^2)/K_T + i0) + Omega_ref/K_v`."""
+        `u_ff = R_M ((J_r dOmega_ref/dt + k_Q Omega_ref^2)/K_T + i0) + Omega_ref/K_v`.
+        `at_rest` (at initialisation, speed ESC): the reference at rest, `dOmega_ref/dt = 0`,
+        as in the steady state the governor starts in (its command is the initial speed)."""
         o = self.out
         p = self.params
         speed_mode = p.esc_mode == ESC_SPEED
@@ -457,7 +470,7 @@ class MotorPropModel:
         for i, (w, x, y, r, ct, cq) in enumerate(zip(self.omega_r, self.integ, self.ref,
                                                       self.command, self.ct, self.cq)):
             if speed_mode:
-                ydot = wb * (r * wmax - y)
+                ydot = 0.0 if at_rest else wb * (r * wmax - y)
                 u = (rm * ((jr * ydot + kq0 * y * y) / kt + i0) + y * inv_kv) + kp * (y - w) + x
                 u = 0.0 if u < 0.0 else (vb if u > vb else u)
             else:
