@@ -145,7 +145,7 @@ def test_bad_parameters_are_refused_before_anything_is_written(tmp_path, fmu_pat
     for setting, message in [
             ("rigid_body.inertia=-0.1", "--set rigid_body.inertia: 1 value(s) for 3 variable(s)"),
             ("rigid_body.inertia=-0.1,0.1,0.2",
-             "rigid_body.inertia[1] = -0.1; allowed: >= 0 kg.m2 (model description min)"),
+             "rigid_body.inertia[1] = -0.1; allowed: 1e-06 to 10000 kg.m2 (model description min, max)"),
             ("ftadrc_controller.sample_period=0",
              "sample_period = 0.0; allowed: a finite number > 0 (nothing was run or written)"),
             ("ftadrc_controller.euler_ref[1]=0",
