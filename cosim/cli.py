@@ -68,7 +68,7 @@ def cmd_run(args) -> int:
     from cosim.runner import RunOptions, run
     options = RunOptions(scenario=args.scenario, out_dir=args.out, cases=args.case or [],
                          overrides=dict(args.set or []), stop_time=args.stop_time,
-                         fmu_dir=args.fmu_dir, plots=not args.no_plots)
+                         fmu_dir=args.fmu_dir, plots=not args.no_plots, seed=args.seed)
     outcomes = run(options)
     failed = [o for o in outcomes if not o.ok]
     for o in failed:
@@ -113,6 +113,7 @@ def make_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", type=_parse_set, metavar="INST.VAR=VALUE",
                    help="override a parameter or input for every case (repeatable)")
     r.add_argument("--stop-time", type=float, default=None, help="simulated seconds")
+    r.add_argument("--seed", type=int, default=None, help="replaces the scenario's seed")
     r.add_argument("--fmu-dir", type=Path, default=DEFAULT_OUT, help="where FMUs are built")
     r.add_argument("--no-plots", action="store_true", help="write results only")
     r.set_defaults(func=cmd_run)
@@ -121,6 +122,9 @@ def make_parser() -> argparse.ArgumentParser:
     w.add_argument("out", type=Path, nargs="?", default=Path("results/wind_record.png"))
     w.add_argument("--duration", type=float, default=60.0)
     w.set_defaults(func=cmd_wind_plot)
+
+    from cosim.campaign.commands import add_parsers   # sweep, report, sample (issue 18)
+    add_parsers(sub)
     return p
 
 

@@ -14,7 +14,9 @@ a lock round trip per call. Errors are reported exactly as by `_call`.
 """
 from __future__ import annotations
 
+import os
 import shutil
+import sys
 from ctypes import (CDLL, POINTER, PyDLL, byref, c_double, c_int, c_size_t, c_uint,
                     c_void_p)
 from pathlib import Path
@@ -134,6 +136,8 @@ class FmuInstance(InstanceBase):
         self._alive = True
         self._initialized = False
         self._fatal = False
+        # called by close() instead of freeing; True if it kept the instance (campaign pools)
+        self.on_close: Callable[["FmuInstance"], bool] | None = None
         self._raw = _raw_functions(self.fmu, getattr(self.md, "generationTool", None))
         self._arrays: dict[tuple, tuple] = {}   # refs -> (ctypes refs, ctypes values)
 
@@ -245,13 +249,32 @@ class FmuInstance(InstanceBase):
         self._check(self._raw.do_step(self.fmu.component, t, h, 1), "fmi2DoStep", first)
         self.time = t + h
 
+    def reset(self) -> None:
+        """fmi2Terminate (if initialised), then fmi2Reset: the instance is as just instantiated
+        and can run again without loading the FMU again. pythonfmu's fmi2Reset makes a new
+        slave object of the model class, so no state of the last run is kept. Raises `FmuError`
+        if the FMU refuses; after fmi2Fatal nothing may be called, so that refuses too."""
+        if not self._alive or self._fatal:
+            raise FmuError(f"{self.name}: cannot reset an instance that is "
+                           f"{'freed' if not self._alive else 'in fmi2Fatal'}", self.name)
+        if self._initialized:
+            self._call("fmi2Terminate", self.fmu.terminate)
+        self._call("fmi2Reset", self.fmu.reset)
+        self._initialized = False
+        self.time = 0.0
+        self.messages.clear()           # the log of a finished run: kept, it would grow per run
+
     def close(self) -> None:
-        """Terminate (if allowed) and free the instance, then remove the unzip dir.
+        """Terminate (if allowed) and free the instance, then remove the unzip dir; or, if
+        `on_close` is set and takes the instance back (a campaign's pool), leave it alive.
 
         After fmi2Fatal nothing is called: FMI 2.0 allows no further call on any instance, and
         pythonfmu 0.7.0 crashes the process in fmi2Terminate or fmi2FreeInstance after it.
         Before initialisation finished only fmi2FreeInstance is called.
         """
+        hook, self.on_close = getattr(self, "on_close", None), None
+        if hook is not None and getattr(self, "_alive", False) and not self._fatal and hook(self):
+            return
         if getattr(self, "_alive", False):
             self._alive = False
             if _LOG_ROUTES.get(self.name) is self.messages:
@@ -264,6 +287,7 @@ class FmuInstance(InstanceBase):
                     call()
                 except Exception:  # an instance in error may refuse terminate; free it anyway
                     pass
+        _forget_import_paths(self.unzip_dir)
         if self._own_unzip:
             shutil.rmtree(self.unzip_dir, ignore_errors=True)
 
@@ -288,6 +312,19 @@ class FmuInstance(InstanceBase):
                 raise FmuError(f"{self.name}: could not instantiate {self.path.name}: {exc}",
                                self.name) from exc
             raise
+
+
+def _forget_import_paths(unzip_dir: str) -> None:
+    """Drop the import paths inside a freed FMU's folder. pythonfmu 0.7.0 puts its resources
+    folder at the front of `sys.path` on every fmi2Instantiate and never takes it out: a
+    process running many FMUs one after another (a campaign worker) would otherwise search
+    ever more (deleted) folders on each import and keep a finder per folder."""
+    inside = os.path.join(os.path.realpath(unzip_dir), "")
+    keep = [p for p in sys.path if not os.path.realpath(p).startswith(inside)]
+    if len(keep) != len(sys.path):
+        sys.path[:] = keep
+    for p in [p for p in sys.path_importer_cache if os.path.realpath(p).startswith(inside)]:
+        del sys.path_importer_cache[p]
 
 
 class _RawFunctions:

@@ -64,6 +64,15 @@ def ticks_of(step: float, base: float, what: str) -> int:
     return round(step / base)
 
 
+def check_seed(seed, n_instances: int) -> int:
+    """A seed override as the scenario's own is checked: instance k gets seed + 1000 k, which
+    must stay a 32-bit FMI Integer."""
+    top = 2**31 - 1 - 1000 * n_instances
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= top:
+        raise ScenarioError(f"seed = {seed!r}; allowed: an integer from 0 to {top}")
+    return seed
+
+
 def expand_value(names: list[str], value, key: str) -> list[tuple[str, float]]:
     """Pair scalar names with a value: a number for one name, a list of matching length."""
     values = value if isinstance(value, list) else [value]
@@ -76,22 +85,24 @@ def expand_value(names: list[str], value, key: str) -> list[tuple[str, float]]:
 def run_case(resolved: Resolved, case_name: str, fmu_files: dict[str, Path], out_dir: Path,
              parameter_names: Callable[[str], list[str]], overrides: dict | None = None,
              stop_time: float | None = None, progress: Callable[[float], None] | None = None,
-             instance_factory: Callable | None = None) -> RunOutcome:
+             instance_factory: Callable | None = None, seed: int | None = None) -> RunOutcome:
     """Run one case of a checked scenario into `out_dir/<case>/`.
 
     `fmu_files` maps instance name to .fmu; `parameter_names(name)` expands "inst.var" to its
     scalar names (vector bases to their elements). `instance_factory(instance, path)` makes
     the object an instance is stepped through: by default an `FmuInstance` of the .fmu;
     `cosim.direct.direct_factory()` runs the same slave classes in this process without FMI.
+    `seed`, if given, replaces the scenario's seed (`cosim run --seed`, campaigns).
     """
     sc = resolved.scenario
+    seed = sc.seed if seed is None else check_seed(seed, len(sc.instances))
     case = sc.case(case_name)
     stop = stop_time if stop_time is not None else sc.stop_time
     case_dir = Path(out_dir) / case.name
     case_dir.mkdir(parents=True, exist_ok=True)
     started = wallclock.perf_counter()
     meta = {"scenario": sc.name, "scenario_file": str(sc.path), "case": case.name,
-            "description": case.description, "seed": sc.seed, "stop_time": stop,
+            "description": case.description, "seed": seed, "stop_time": stop,
             "versions": versions(), "fmus": {k: str(v) for k, v in fmu_files.items()},
             "status": "running"}
     write_json(case_dir / "run.json", meta)
@@ -106,9 +117,9 @@ def run_case(resolved: Resolved, case_name: str, fmu_files: dict[str, Path], out
             params[inst][var] = int(v) if isinstance(v, bool) else v
 
     for k, inst in enumerate(sc.instances):
-        if sc.seed is not None and "seed" in _variable_names(resolved, inst.name):
+        if seed is not None and "seed" in _variable_names(resolved, inst.name):
             # one stream per instance, all from the scenario's seed
-            params[inst.name]["seed"] = sc.seed + 1000 * k
+            params[inst.name]["seed"] = seed + 1000 * k
         for var, value in inst.parameters.items():
             assign(f"{inst.name}.{var}", value, f"fmus.{inst.name}.parameters.{var}")
     for name, value in case.parameters.items():

@@ -23,6 +23,7 @@ class RunOptions:
     cases: list[str] = field(default_factory=list)   # empty: all cases
     overrides: dict = field(default_factory=dict)    # "inst.var" -> value
     stop_time: float | None = None
+    seed: int | None = None              # replaces the scenario's seed
     fmu_dir: Path = DEFAULT_OUT
     plots: bool = True
     progress: bool = True
@@ -72,7 +73,7 @@ def run(options: RunOptions, log: Callable[[str], None] = print) -> list[RunOutc
     for case in cases:
         progress = terminal_progress(f"{sc.name}/{case.name}") if options.progress else None
         outcome = run_case(resolved, case.name, files, out_dir, resolved.expand,
-                           options.overrides, options.stop_time, progress)
+                           options.overrides, options.stop_time, progress, seed=options.seed)
         log(f"{case.name}: {outcome.status}, {outcome.end_time:g} s simulated in "
             f"{outcome.wall_time:.2f} s wall ({outcome.end_time / max(outcome.wall_time, 1e-9):.1f}x "
             f"real time) -> {outcome.case_dir}")

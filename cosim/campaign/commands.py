@@ -1,0 +1,120 @@
+"""`cosim sweep`, `cosim report` and `cosim sample`: argument parsing over the campaign modules."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from cosim.build import DEFAULT_OUT
+
+
+def add_parsers(sub) -> None:
+    s = sub.add_parser("sweep", help="run a campaign: cases x seeds x varied values, on Dask")
+    s.add_argument("scenario", nargs="?", default=None,
+                   help="a shipped scenario name or a .toml path (or give --campaign)")
+    s.add_argument("--campaign", type=Path, default=None, metavar="FILE",
+                   help="a campaign TOML file; options given here replace its values")
+    s.add_argument("--cases", default=None, help="comma-separated case names [all]")
+    s.add_argument("--seeds", default=None, help="1-200, 1,5,9 or both [the scenario's seed]")
+    s.add_argument("--vary", action="append", default=None, metavar="INST.VAR=v1,v2,...",
+                   help="values to run for a parameter (repeatable; runs are the product)")
+    s.add_argument("--vary-file", type=Path, default=None, metavar="CSV",
+                   help="sampled values: a header of INST.VAR names, one run per row")
+    s.add_argument("--set", action="append", default=None, metavar="INST.VAR=VALUE",
+                   help="a parameter value for every run (repeatable)")
+    s.add_argument("--stop-time", type=float, default=None, help="simulated seconds per run")
+    s.add_argument("--record", choices=("none", "summary", "full"), default=None,
+                   help="none: status and timing; summary: + metrics [default]; "
+                        "full: + DIR/runs/<run_id>/results.csv and run.json")
+    s.add_argument("--workers", type=int, default=None, help="local worker processes [cores]")
+    s.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                   help="run on this existing Dask cluster instead of local workers")
+    s.add_argument("--direct", action="store_true", default=None,
+                   help="run the FMUs' slave classes in process (cosim.direct), no FMI")
+    s.add_argument("--fmu-dir", type=Path, default=DEFAULT_OUT, help="where FMUs are built")
+    s.add_argument("--out", type=Path, required=True, help="the campaign folder")
+    s.set_defaults(func=cmd_sweep)
+
+    r = sub.add_parser("report", help="statistics and box plots of a campaign folder")
+    r.add_argument("dir", type=Path, help="a folder written by cosim sweep")
+    r.add_argument("--no-plots", action="store_true", help="report.md only")
+    r.set_defaults(func=cmd_report)
+
+    m = sub.add_parser("sample", help="write a Latin hypercube sample file for --vary-file")
+    m.add_argument("out", type=Path, help="the CSV to write")
+    m.add_argument("--range", action="append", required=True, metavar="INST.VAR=LOW:HIGH",
+                   help="a parameter and its range (repeatable)")
+    m.add_argument("-n", type=int, required=True, help="number of points")
+    m.add_argument("--seed", type=int, default=0, help="the sampler's seed [0]")
+    m.set_defaults(func=cmd_sample)
+
+
+def _campaign(args):
+    from cosim.campaign import runset
+    from cosim.cli import _parse_set
+    from cosim.scenario import ScenarioError
+    c = runset.load_campaign(args.campaign) if args.campaign else runset.Campaign()
+    if args.scenario:
+        c.scenario = args.scenario
+    elif not args.campaign:
+        raise ScenarioError("cosim sweep: give a SCENARIO or --campaign FILE")
+    if args.cases:
+        c.cases = [x.strip() for x in args.cases.split(",") if x.strip()]
+    if args.seeds:
+        c.seeds = runset.parse_seeds(args.seeds)
+    if args.vary:
+        c.vary = dict(runset.parse_vary(v) for v in args.vary)
+    if args.vary_file:
+        c.samples = runset.read_samples(args.vary_file)
+    if args.set:
+        pairs = []
+        for item in args.set:
+            try:
+                pairs.append(_parse_set(item))
+            except argparse.ArgumentTypeError as exc:
+                raise ScenarioError(str(exc))
+        c.overrides = {**c.overrides, **dict(pairs)}
+    for key in ("stop_time", "record", "workers", "scheduler", "direct"):
+        if getattr(args, key) is not None:
+            setattr(c, key, getattr(args, key))
+    if c.workers is not None and c.workers < 1:
+        raise ScenarioError(f"--workers {c.workers}: allowed: 1 or more")
+    c.out = args.out
+    return c
+
+
+def cmd_sweep(args) -> int:
+    from cosim.campaign.execute import run_campaign
+    c = _campaign(args)
+    try:
+        counts = run_campaign(c, args.fmu_dir)
+    except KeyboardInterrupt:
+        print(f"interrupted: {args.out / 'manifest.csv'} holds every finished run; the same "
+              "command resumes", file=sys.stderr)
+        return 130
+    print(f"{counts['completed']} completed, {counts['failed']} failed, {counts['skipped']} "
+          f"skipped (already completed) of {counts['total']} -> {args.out / 'manifest.csv'}")
+    return 1 if counts["failed"] else 0
+
+
+def cmd_report(args) -> int:
+    from cosim.campaign.report import write_report
+    path = write_report(args.dir, plots=not args.no_plots)
+    print(f"wrote {path}")
+    return 0
+
+
+def cmd_sample(args) -> int:
+    from cosim.campaign import runset
+    from cosim.scenario import ScenarioError
+    bounds = {}
+    for item in args.range:
+        try:
+            name, rng = item.split("=", 1)
+            lo, hi = rng.split(":", 1)
+            bounds[name.strip()] = (float(lo), float(hi))
+        except ValueError:
+            raise ScenarioError(f"--range {item!r}: expected instance.variable=low:high")
+    runset.write_samples(args.out, runset.latin_hypercube(bounds, args.n, args.seed))
+    print(f"wrote {args.n} points to {args.out}")
+    return 0

@@ -1,0 +1,267 @@
+"""A campaign on Dask distributed: `run_one` is the task a worker runs, `run_campaign` the client.
+
+The client builds the FMUs, checks the scenario once and ships it (pickled) and the .fmu bytes
+to the workers in one scattered object; each worker process writes the FMUs once into its temp
+folder and keeps their instances between runs (`pool.InstancePool`). A run is
+`cosim.master.run_case` with the run's seed and varied values as overrides, into a scratch
+folder the worker removes; what comes back is the manifest row (metrics computed on the worker)
+and, with `record = "full"`, the run's results.csv and run.json compressed, which the client
+writes: the client is the only writer of DIR, so DIR need not be shared with the workers.
+One future per run_id, one row per future: a run whose worker is lost is rescheduled by Dask
+on another worker and still yields one row.
+"""
+from __future__ import annotations
+
+import logging
+import os
+import pickle
+import shutil
+import socket
+import tempfile
+import time
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from cosim import scenario as scenario_mod
+from cosim.campaign import runset
+from cosim.campaign.manifest import Manifest
+from cosim.campaign.pool import InstancePool
+from cosim.campaign.progress import Progress
+from cosim.scenario import ScenarioError
+
+SCRATCH = Path(tempfile.gettempdir()) / f"cosim-campaign-{os.getuid()}"
+
+
+@dataclass
+class Shared:
+    """What every run of one campaign needs, sent to each worker once."""
+
+    token: str                             # names this scenario + FMUs in a worker's cache
+    resolved: bytes                        # cloudpickle of the checked scenario (`Resolved`)
+    fmus: dict[str, tuple[str, str]]       # instance -> (file name, sha256)
+    blobs: dict[str, bytes]                # sha256 -> .fmu bytes
+    overrides: dict                        # --set
+    stop_time: float
+    record: str
+    direct: bool
+
+
+_cache: dict = {"token": None}            # this worker process: the current campaign's set-up
+_runs = [0]                               # runs done by this process
+
+
+def _install_fmu(digest: str, name: str, blob: bytes) -> Path:
+    path = SCRATCH / "fmus" / digest / name
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        part = path.with_name(f"{name}.{os.getpid()}.part")
+        part.write_bytes(blob)
+        os.replace(part, path)            # workers of one machine may race: last one wins
+    return path
+
+
+def _set_up(shared: Shared):
+    if _cache["token"] != shared.token:
+        old = _cache.get("pool")
+        if old is not None:
+            old.close()
+        files = {inst: _install_fmu(digest, name, shared.blobs[digest])
+                 for inst, (name, digest) in shared.fmus.items()}
+        pool = None
+        if shared.direct:
+            from cosim.direct import direct_factory
+            factory = direct_factory()
+        else:
+            pool = InstancePool()
+            factory = pool.factory
+        _cache.update(token=shared.token, resolved=pickle.loads(shared.resolved), files=files,
+                      factory=factory, pool=pool)
+    return _cache["resolved"], _cache["files"], _cache["factory"]
+
+
+def _rss_mb() -> float:
+    import psutil                           # a dependency of distributed
+    return psutil.Process().memory_info().rss / 2**20
+
+
+def run_one(job: dict, shared: Shared) -> tuple[dict, dict]:
+    """One run on this process: (manifest row, {file name: zlib bytes} for record = full)."""
+    from cosim import analysis
+    from cosim.master import run_case
+    from cosim.results import Results
+
+    resolved, files, factory = _set_up(shared)
+    row = {"run_id": job["run_id"], "case": job["case"], "seed": job["seed"], **job["params"],
+           "status": "failed", "message": "", "wall_s": None, "rtf": None, "metrics": {}}
+    saved: dict[str, bytes] = {}
+    SCRATCH.mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix=f"run-{job['run_id']}-", dir=SCRATCH))
+    try:
+        outcome = run_case(resolved, job["case"], files, scratch, resolved.expand,
+                           {**shared.overrides, **job["params"]}, shared.stop_time,
+                           instance_factory=factory, seed=job["seed"])
+        row.update(status=outcome.status, message=outcome.message,
+                   wall_s=round(outcome.wall_time, 4),
+                   rtf=round(outcome.end_time / max(outcome.wall_time, 1e-9), 3))
+        if outcome.ok and shared.record != "none":
+            res = Results(outcome.case_dir)
+            row["metrics"] = analysis.case_metrics(job["case"], res,
+                                                   resolved.scenario.analysis).values
+        if shared.record == "full":
+            for name in ("results.csv", "run.json"):
+                p = outcome.case_dir / name
+                if p.exists():
+                    saved[name] = zlib.compress(p.read_bytes(), 1)
+    except Exception as exc:                # a bug or a bad value: this run fails, not the rest
+        row["message"] = f"{type(exc).__name__}: {exc}"
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    _runs[0] += 1
+    row.update(worker=f"{socket.gethostname()}:{os.getpid()}", worker_run=_runs[0],
+               rss_mb=round(_rss_mb(), 2))
+    return row, saved
+
+
+# -- the client -------------------------------------------------------------------------------
+
+@dataclass
+class Plan:
+    runs: list[runset.Run]
+    todo: list[runset.Run]
+    manifest: Manifest
+    shared: Shared
+
+
+def plan(c: runset.Campaign, fmu_dir: Path, log: Callable[[str], None] = print) -> Plan:
+    """Build and check everything, expand the run set, open the manifest: all before any run."""
+    import cloudpickle
+    from fmpy import read_model_description
+
+    from cosim.runner import prepare
+
+    if c.record not in runset.RECORD_MODES:
+        raise ScenarioError(f"--record {c.record!r}; allowed: {', '.join(runset.RECORD_MODES)}")
+    if c.out is None:
+        raise ScenarioError("--out: a campaign needs an output folder")
+    sc = scenario_mod.load(c.scenario)
+    resolved, files = prepare(sc, Path(fmu_dir), log, c.overrides, c.stop_time)
+    stop = c.stop_time if c.stop_time is not None else sc.stop_time
+    cases = [sc.case(name).name for name in c.cases] if c.cases else [x.name for x in sc.cases]
+    descriptions = {k: read_model_description(str(p)) for k, p in files.items()}
+    points = [{n: v} for n, values in c.vary.items() for v in values] + list(c.samples)
+    for point in points:                       # names, causality and ranges, before any run
+        scenario_mod.check(sc, descriptions, {**c.overrides, **point}, c.stop_time)
+    from cosim.master import check_seed
+    seeds = [sc.seed if s is None else check_seed(s, len(sc.instances)) for s in c.seeds]
+    digests = {inst: runset.file_digest(p) for inst, p in files.items()}
+    sdigest = runset.scenario_digest(scenario_mod._read_with_base(sc.path, []))
+    c2 = runset.Campaign(**{**c.__dict__, "seeds": list(dict.fromkeys(seeds))})
+    runs = runset.expand(c2, cases, sdigest, digests, stop)
+    manifest = Manifest(Path(c.out) / "manifest.csv", runset.varied_names(c))
+    done = manifest.completed()
+    todo = [r for r in runs if r.run_id not in done]
+    manifest.drop(r.run_id for r in todo)      # an earlier failed/interrupted row is redone
+    blobs = {digests[i]: Path(p).read_bytes() for i, p in files.items()}
+    shared = Shared(token=runset.run_id(sdigest, digests, "", None, {}, c.overrides, stop)
+                    + ("d" if c.direct else "f"),
+                    resolved=cloudpickle.dumps(resolved),
+                    fmus={i: (Path(p).name, digests[i]) for i, p in files.items()},
+                    blobs=blobs, overrides=dict(c.overrides), stop_time=stop, record=c.record,
+                    direct=c.direct)
+    return Plan(runs, todo, manifest, shared)
+
+
+def _connect(c: runset.Campaign):
+    from distributed import Client, LocalCluster
+    if c.scheduler:
+        return Client(c.scheduler, timeout="30s"), None
+    n = c.workers or os.cpu_count() or 1
+    # processes, one thread each: pythonfmu FMUs of one process share one interpreter
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def _save_files(out: Path, run_id: str, saved: dict) -> None:
+    final = out / "runs" / run_id
+    part = out / "runs" / f".{run_id}.part"
+    shutil.rmtree(part, ignore_errors=True)
+    part.mkdir(parents=True)
+    for name, blob in saved.items():
+        (part / name).write_bytes(zlib.decompress(blob))
+    shutil.rmtree(final, ignore_errors=True)
+    os.replace(part, final)
+
+
+def _lost_row(run: runset.Run, status: str, message: str) -> dict:
+    return {"run_id": run.run_id, "case": run.case, "seed": run.seed, **dict(run.params),
+            "status": status, "message": message}
+
+
+def run_campaign(c: runset.Campaign, fmu_dir: Path, log: Callable[[str], None] = print,
+                 stream=None) -> dict:
+    """Run what the manifest does not have yet; returns counts {total, skipped, completed,
+    failed}. Ctrl-C (KeyboardInterrupt) writes the runs in flight as interrupted, then raises."""
+    from distributed import as_completed
+
+    p = plan(c, fmu_dir, log)
+    counts = {"total": len(p.runs), "skipped": len(p.runs) - len(p.todo), "completed": 0,
+              "failed": 0}
+    log(f"{len(p.runs)} runs: {counts['skipped']} already completed, {len(p.todo)} to run "
+        f"-> {Path(c.out) / 'manifest.csv'}")
+    if not p.todo:
+        p.manifest.close()
+        return counts
+    progress = Progress(len(p.runs), counts["skipped"], stream)
+    client, cluster = _connect(c)
+    in_flight: dict[str, tuple[runset.Run, object]] = {}
+    try:
+        shared = client.scatter(p.shared, broadcast=True, hash=False)
+        queue = iter(p.todo)
+        ac = as_completed()
+
+        def top_up():
+            window = 2 * max(1, sum(client.nthreads().values())) + 2
+            while len(in_flight) < window:
+                run = next(queue, None)
+                if run is None:
+                    return
+                job = {"run_id": run.run_id, "case": run.case, "seed": run.seed,
+                       "params": dict(run.params)}
+                fut = client.submit(run_one, job, shared, key=f"cosim-run-{run.run_id}",
+                                    pure=False)
+                in_flight[fut.key] = (run, fut)
+                ac.add(fut)
+
+        top_up()
+        for fut in ac:
+            run, _ = in_flight.pop(fut.key)
+            if fut.status == "finished":
+                row, saved = fut.result()
+                if saved:
+                    _save_files(Path(c.out), run.run_id, saved)
+            else:                               # e.g. KilledWorker: lost its worker too often
+                exc = fut.exception()
+                row = _lost_row(run, "failed", f"{type(exc).__name__}: {exc}")
+            fut.release()
+            p.manifest.add(row)
+            ok = row["status"] == "completed"
+            counts["completed" if ok else "failed"] += 1
+            progress.update(ok)
+            top_up()
+    except KeyboardInterrupt:
+        running = {k for keys in client.processing().values() for k in keys}
+        for key, (run, fut) in in_flight.items():
+            fut.cancel()
+            if key in running:
+                p.manifest.add(_lost_row(run, "interrupted", "interrupted by the user"))
+        raise
+    finally:
+        progress.finish()
+        p.manifest.close()
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return counts
