@@ -173,6 +173,15 @@ def plan(c: runset.Campaign, fmu_dir: Path, log: Callable[[str], None] = print) 
     return Plan(runs, todo, manifest, shared)
 
 
+def need_distributed():
+    try:
+        import distributed
+    except ModuleNotFoundError:
+        raise RuntimeError("cosim sweep needs Dask distributed: pip install "
+                           "'quadrotor-cosim[campaign]' (or pip install 'dask[distributed]')")
+    return distributed
+
+
 def _connect(c: runset.Campaign):
     from distributed import Client, LocalCluster
     if c.scheduler:
@@ -195,6 +204,19 @@ def _save_files(out: Path, run_id: str, saved: dict) -> None:
     os.replace(part, final)
 
 
+def _executing_here(dask_worker) -> list:
+    return [ts.key for ts in dask_worker.state.executing]
+
+
+def _executing(client) -> set:
+    """Keys of the runs a worker is executing now (not those only queued for it)."""
+    try:
+        found = client.run(_executing_here, on_error="ignore")
+        return {k for keys in found.values() for k in keys}
+    except Exception:              # an older distributed: assigned counts as running
+        return {k for keys in client.processing().values() for k in keys}
+
+
 def _lost_row(run: runset.Run, status: str, message: str) -> dict:
     return {"run_id": run.run_id, "case": run.case, "seed": run.seed, **dict(run.params),
             "status": status, "message": message}
@@ -204,6 +226,7 @@ def run_campaign(c: runset.Campaign, fmu_dir: Path, log: Callable[[str], None] =
                  stream=None) -> dict:
     """Run what the manifest does not have yet; returns counts {total, skipped, completed,
     failed}. Ctrl-C (KeyboardInterrupt) writes the runs in flight as interrupted, then raises."""
+    need_distributed()
     from distributed import as_completed
 
     p = plan(c, fmu_dir, log)
@@ -252,7 +275,7 @@ def run_campaign(c: runset.Campaign, fmu_dir: Path, log: Callable[[str], None] =
             progress.update(ok)
             top_up()
     except KeyboardInterrupt:
-        running = {k for keys in client.processing().values() for k in keys}
+        running = _executing(client)
         for key, (run, fut) in in_flight.items():
             fut.cancel()
             if key in running:

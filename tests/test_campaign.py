@@ -1,0 +1,280 @@
+"""Campaigns (`cosim sweep`, `cosim report`; docs/campaigns.md): the run set and its run_ids,
+the statistics, a worker's reused FMU instances against fresh runs, a local Dask cluster, a real
+`dask scheduler` with two `dask worker` processes, and a worker killed mid-campaign."""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import zlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.campaign import execute, runset, stats
+from cosim.campaign.manifest import Manifest
+from cosim.cli import main
+from cosim.runner import RunOptions, run
+from cosim.scenario import ScenarioError
+
+# Short runs with the wind on from t = 0, so that the seed changes the results.
+WIND_NOW = {"dryden_wind.start_time": 0.0}
+STOP = 0.05
+
+
+def read_rows(folder: Path) -> list[dict]:
+    with open(folder / "manifest.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def fmu_dir(fmu_paths) -> Path:
+    return next(iter(fmu_paths.values())).parent
+
+
+# -- the run set --------------------------------------------------------------------------------
+def test_seed_lists_and_ranges():
+    assert runset.parse_seeds("1-3,7,2") == [1, 2, 3, 7]
+    assert runset.parse_seeds("5") == [5]
+    assert len(runset.parse_seeds("1-200")) == 200
+    for bad in ("5-2", "a", "1,,x", "-3"):
+        with pytest.raises(ScenarioError, match="--seeds"):
+            runset.parse_seeds(bad)
+    assert runset.parse_vary("rigid_body.mass=7.5,8,8.5") == ("rigid_body.mass", [7.5, 8, 8.5])
+    with pytest.raises(ScenarioError, match="not a number"):
+        runset.parse_vary("rigid_body.mass=7.5,heavy")
+
+
+def test_run_set_is_the_product_and_run_ids_name_the_content():
+    c = runset.Campaign(seeds=[1, 2, 3], vary={"a.x": [1.0, 2.0]})
+    fmus = {"a": "d1"}
+    runs = runset.expand(c, ["ftadrc", "adrc"], "S", fmus, 30.0)
+    assert len(runs) == 2 * 2 * 3 == len({r.run_id for r in runs})
+    assert [r.run_id for r in runs] == [r.run_id for r in runset.expand(c, ["ftadrc", "adrc"],
+                                                                         "S", fmus, 30.0)]
+    # any input that changes results changes every run_id: stop time, FMU, scenario, --set
+    for other in (runset.expand(c, ["ftadrc", "adrc"], "S", fmus, 31.0),
+                  runset.expand(c, ["ftadrc", "adrc"], "S", {"a": "d2"}, 30.0),
+                  runset.expand(c, ["ftadrc", "adrc"], "S2", fmus, 30.0),
+                  runset.expand(runset.Campaign(seeds=[1, 2, 3], vary={"a.x": [1.0, 2.0]},
+                                                overrides={"a.y": 1}),
+                                ["ftadrc", "adrc"], "S", fmus, 30.0)):
+        assert not {r.run_id for r in runs} & {r.run_id for r in other}
+
+
+def test_latin_hypercube_has_one_point_per_stratum():
+    """A Latin hypercube of n points puts exactly one point in each of the n equal slices of
+    every range (McKay, Beckman & Conover 1979)."""
+    pts = runset.latin_hypercube({"rigid_body.mass": (7.0, 9.0), "a.k": (0.0, 1.0)}, 8, seed=3)
+    assert len(pts) == 8
+    for name, (lo, hi) in {"rigid_body.mass": (7.0, 9.0), "a.k": (0.0, 1.0)}.items():
+        slices = sorted(int((p[name] - lo) / (hi - lo) * 8) for p in pts)
+        assert slices == list(range(8))
+
+
+# -- statistics ---------------------------------------------------------------------------------
+def test_summary_mean_std_and_bootstrap_interval():
+    x = np.array([1.0, 2.0, 3.0, 4.0, 10.0])
+    s = stats.summarize(x)
+    assert (s.n, s.mean) == (5, 4.0)
+    assert s.std == pytest.approx(np.sqrt(np.sum((x - 4.0) ** 2) / 4))   # ddof = 1
+    assert 1.0 < s.low < 4.0 < s.high <= 10.0      # a 95 % interval of the mean, inside the data
+    assert stats.summarize(np.array([2.5, 2.5, 2.5])).low == 2.5   # no spread, no width
+    assert np.isnan(stats.summarize(np.array([1.0])).low)          # one value: no interval
+
+
+def test_paired_differences_use_common_seeds(tmp_path):
+    m = Manifest(tmp_path / "manifest.csv", [])
+    for case, seed, v in [("a", 1, 5.0), ("a", 2, 7.0), ("a", 3, 9.0), ("b", 1, 4.0),
+                          ("b", 2, 5.0), ("b", 3, 6.5), ("b", 4, 100.0)]:
+        m.add({"run_id": f"{case}{seed}", "case": case, "seed": seed, "status": "completed",
+               "message": "", "metrics": {"err": v}})
+    m.close()
+    (p,) = stats.paired_differences(stats.read_manifest(tmp_path))
+    assert (p.first, p.second, p.summary.n) == ("a", "b", 3)       # seed 4 has no partner
+    assert p.summary.mean == pytest.approx((1.0 + 2.0 + 2.5) / 3)
+    assert main(["report", str(tmp_path)]) == 0
+    report = (tmp_path / "report.md").read_text()
+    assert "| a | 3 | 7 | 2 |" in report              # mean 7, std 2 of 5, 7, 9
+    assert "| a | b |  | err | 3 | 1.833 |" in report
+    assert (tmp_path / "err.png").stat().st_size > 1000
+
+
+# -- a worker's reused instances ----------------------------------------------------------------
+def test_reused_instances_give_the_bytes_of_fresh_runs(tmp_path, fmu_paths):
+    """Runs on one worker process through its pool (fmi2Reset between runs), a rejected
+    parameter in between, are byte for byte the runs of `cosim run --seed` made afresh."""
+    c = runset.Campaign(seeds=[1, 2], overrides=WIND_NOW, stop_time=STOP, record="full",
+                        out=tmp_path / "camp", vary={"dryden_wind.airspeed": [10.0, -5.0]},
+                        cases=["ftadrc"])
+    p = execute.plan(c, fmu_dir(fmu_paths), log=lambda *_: None)
+    rows = []
+    for r in p.runs:                 # airspeed 10 for seeds 1, 2, then -5 (rejected) for both
+        rows.append(execute.run_one({"run_id": r.run_id, "case": r.case, "seed": r.seed,
+                                     "params": dict(r.params)}, p.shared))
+    assert [row["status"] for row, _ in rows] == ["completed", "completed", "failed", "failed"]
+    assert "airspeed = -5.0 m/s; allowed: >= 1 m/s" in rows[2][0]["message"]
+    # after the failures, the pool's instances run seed 2 again: still the fresh bytes
+    again = execute.run_one({"run_id": "x", "case": "ftadrc", "seed": 2,
+                             "params": {"dryden_wind.airspeed": 10.0}}, p.shared)
+    assert execute._cache["pool"].reused >= 8
+    fresh = {}
+    for seed in (1, 2):
+        run(RunOptions(scenario="paper_simulation", out_dir=tmp_path / f"fresh{seed}",
+                       cases=["ftadrc"], overrides={**WIND_NOW, "dryden_wind.airspeed": 10.0},
+                       stop_time=STOP, seed=seed, fmu_dir=fmu_dir(fmu_paths), plots=False,
+                       progress=False), log=lambda *_: None)
+        fresh[seed] = (tmp_path / f"fresh{seed}" / "ftadrc" / "results.csv").read_bytes()
+    assert fresh[1] != fresh[2]                     # the seed reaches the wind
+    assert zlib.decompress(rows[0][1]["results.csv"]) == fresh[1]
+    assert zlib.decompress(rows[1][1]["results.csv"]) == fresh[2]
+    assert zlib.decompress(again[1]["results.csv"]) == fresh[2]
+    assert json.loads(zlib.decompress(rows[1][1]["run.json"]))["seed"] == 2
+    execute._cache["pool"].close()
+    execute._cache["token"] = None
+
+
+# -- a local cluster ---------------------------------------------------------------------------
+def test_sweep_on_a_local_cluster_resumes_and_matches_cosim_run(tmp_path, fmu_paths):
+    out = tmp_path / "camp"
+    args = ["sweep", "paper_simulation", "--seeds", "1,2", "--stop-time", str(STOP),
+            "--set", "dryden_wind.start_time=0", "--vary", "dryden_wind.airspeed=10,-5",
+            "--record", "full", "--workers", "1", "--fmu-dir", str(fmu_dir(fmu_paths)),
+            "--out", str(out)]
+    assert main(args) == 1                          # some runs failed: not a success
+    rows = read_rows(out)
+    assert len(rows) == 2 * 2 * 2 == len({r["run_id"] for r in rows})
+    done = [r for r in rows if r["status"] == "completed"]
+    assert {(r["case"], r["seed"], r["dryden_wind.airspeed"]) for r in done} == \
+        {(c, s, "10") for c in ("ftadrc", "adrc") for s in ("1", "2")}
+    failed = [r for r in rows if r["status"] == "failed"]
+    assert len(failed) == 4 and all("allowed: >= 1 m/s" in r["message"] for r in failed)
+    assert float(done[0]["peak_duty"]) > 0.0 and float(done[0]["rtf"]) > 0.0
+
+    # the same case and seed through the `cosim` command
+    adrc2 = next(r for r in done if (r["case"], r["seed"]) == ("adrc", "2"))
+    subprocess.run([sys.executable, "-m", "cosim.cli", "run", "paper_simulation", "--case",
+                    "adrc", "--seed", "2", "--set", "dryden_wind.start_time=0", "--set",
+                    "dryden_wind.airspeed=10", "--stop-time", str(STOP), "--no-plots",
+                    "--fmu-dir", str(fmu_dir(fmu_paths)), "--out", str(tmp_path / "single")],
+                   check=True, capture_output=True)
+    assert (tmp_path / "single" / "adrc" / "results.csv").read_bytes() == \
+        (out / "runs" / adrc2["run_id"] / "results.csv").read_bytes()
+
+    # again: completed runs are kept as they are (same wall time), failed ones redone once
+    assert main(args) == 1
+    rows2 = read_rows(out)
+    assert len(rows2) == 8 == len({r["run_id"] for r in rows2})
+    assert {r["run_id"]: r["wall_s"] for r in rows2 if r["status"] == "completed"} == \
+        {r["run_id"]: r["wall_s"] for r in done}
+
+
+# -- a real cluster: `dask scheduler` and two `dask worker` processes on localhost -------------
+@pytest.fixture(scope="module")
+def dask_cluster(tmp_path_factory):
+    """A scheduler and two single-thread workers (no nanny: a killed worker stays dead) on
+    127.0.0.1, ports chosen by the system; workers with their own temporary folder."""
+    folder = tmp_path_factory.mktemp("dask")
+    env = {**os.environ, "TMPDIR": str(folder)}
+    sched_file = folder / "scheduler.json"
+    procs = [subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1",
+                               "--port", "0", "--no-dashboard", "--scheduler-file",
+                               str(sched_file)], env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)]
+    try:
+        deadline = time.monotonic() + 60
+        while not sched_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        address = json.loads(sched_file.read_text())["address"]
+        for _ in range(2):
+            procs.append(subprocess.Popen(
+                [sys.executable, "-m", "dask", "worker", address, "--nthreads", "1",
+                 "--no-nanny", "--no-dashboard", "--host", "127.0.0.1"], env=env,
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        from distributed import Client
+        with Client(address, timeout=30) as client:
+            client.wait_for_workers(2, timeout=60)
+        yield address, procs[1:]
+    finally:
+        for p in procs[::-1]:
+            if p.poll() is None:
+                p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def sweep_command(address, out, fmus, seeds, stop):
+    return [sys.executable, "-m", "cosim.cli", "sweep", "paper_simulation", "--cases", "ftadrc",
+            "--seeds", seeds, "--stop-time", str(stop), "--set", "dryden_wind.start_time=0",
+            "--scheduler", address, "--fmu-dir", str(fmus), "--out", str(out)]
+
+
+def test_sweep_through_a_dask_scheduler_stops_on_ctrl_c_and_resumes(tmp_path, fmu_paths,
+                                                                   dask_cluster):
+    """A campaign on the cluster, interrupted (SIGINT) after its first run: exit status 130, a
+    manifest of finished and interrupted runs only; the same command then runs the rest, each
+    run once, on both workers."""
+    address, workers = dask_cluster
+    out = tmp_path / "camp"
+    command = sweep_command(address, out, fmu_dir(fmu_paths), "1-6", 0.3)
+    sweep = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not read_rows_if_any(out):
+        time.sleep(0.05)
+    sweep.send_signal(signal.SIGINT)
+    _, err = sweep.communicate(timeout=120)
+    assert sweep.returncode == 130, err
+    first = read_rows(out)
+    assert {r["status"] for r in first} <= {"completed", "interrupted"}
+    assert len({r["run_id"] for r in first}) == len(first) < 6
+
+    done = subprocess.run(command, capture_output=True, text=True, timeout=240)
+    assert done.returncode == 0, done.stderr
+    rows = read_rows(out)
+    assert sorted(int(r["seed"]) for r in rows) == [1, 2, 3, 4, 5, 6]
+    assert all(r["status"] == "completed" for r in rows)
+    kept = {r["run_id"]: r["wall_s"] for r in first if r["status"] == "completed"}
+    assert {r["run_id"]: r["wall_s"] for r in rows if r["run_id"] in kept} == kept
+    # runs went to both worker processes (the manifest names host:pid)
+    assert {int(r["worker"].rsplit(":", 1)[1]) for r in rows} == {w.pid for w in workers}
+    assert "6/6 runs, 0 failed" in done.stderr
+
+
+def read_rows_if_any(out: Path) -> list[dict]:
+    return read_rows(out) if (out / "manifest.csv").exists() else []
+
+
+def test_a_killed_worker_costs_only_its_run(tmp_path, fmu_paths, dask_cluster):
+    """SIGKILL one of the two workers mid-campaign: its run is redone on the other worker and
+    every run is in the manifest exactly once."""
+    address, workers = dask_cluster
+    victim = workers[0]
+    assert victim.poll() is None
+    out = tmp_path / "camp"
+    sweep = subprocess.Popen(sweep_command(address, out, fmu_dir(fmu_paths), "1-8", 0.3),
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline:          # kill once each worker has finished a run
+        rows = read_rows_if_any(out)
+        if len({r["worker"] for r in rows}) == 2:
+            break
+        time.sleep(0.05)
+    os.kill(victim.pid, signal.SIGKILL)
+    victim.wait(timeout=10)
+    killed_at = len(rows)
+    _, err = sweep.communicate(timeout=240)
+    assert sweep.returncode == 0, err
+    rows = read_rows(out)
+    assert sorted(int(r["seed"]) for r in rows) == list(range(1, 9))     # each once
+    assert len({r["run_id"] for r in rows}) == 8
+    assert all(r["status"] == "completed" for r in rows)
+    assert killed_at < 8
+    after = {r["worker"] for r in rows[killed_at + 1:]}   # (one row may have been on its way)
+    assert str(victim.pid) not in {w.rsplit(":", 1)[1] for w in after}
