@@ -231,7 +231,7 @@ def run_campaign(c: runset.Campaign, fmu_dir: Path, log: Callable[[str], None] =
 
     p = plan(c, fmu_dir, log)
     counts = {"total": len(p.runs), "skipped": len(p.runs) - len(p.todo), "completed": 0,
-              "failed": 0}
+              "failed": 0, "run_s": 0.0}       # run_s: first submission to last result
     log(f"{len(p.runs)} runs: {counts['skipped']} already completed, {len(p.todo)} to run "
         f"-> {Path(c.out) / 'manifest.csv'}")
     if not p.todo:
@@ -242,6 +242,7 @@ def run_campaign(c: runset.Campaign, fmu_dir: Path, log: Callable[[str], None] =
     in_flight: dict[str, tuple[runset.Run, object]] = {}
     try:
         shared = client.scatter(p.shared, broadcast=True, hash=False)
+        started = time.perf_counter()
         queue = iter(p.todo)
         ac = as_completed()
 
@@ -273,6 +274,7 @@ def run_campaign(c: runset.Campaign, fmu_dir: Path, log: Callable[[str], None] =
             ok = row["status"] == "completed"
             counts["completed" if ok else "failed"] += 1
             progress.update(ok)
+            counts["run_s"] = time.perf_counter() - started
             top_up()
     except KeyboardInterrupt:
         running = _executing(client)
