@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import os
 import sys
 import tempfile
@@ -56,7 +57,7 @@ def bench_reuse(fmu_dir: Path, runs: int, stop: float) -> None:
                          stop, instance_factory=pool.factory if pool else None, seed=i + 1)
             if not o.ok:
                 raise SystemExit(f"benchmark run failed: {o.message}")
-            csvs[mode, i] = (o.case_dir / "results.csv").read_bytes()
+            csvs[mode, i] = hashlib.sha256((o.case_dir / "results.csv").read_bytes()).digest()
             if i + 1 in (1, 20, runs):
                 rss[i + 1] = rss_mb()
         per_run = (time.perf_counter() - started) / runs

@@ -278,3 +278,11 @@ def test_a_killed_worker_costs_only_its_run(tmp_path, fmu_paths, dask_cluster):
     assert killed_at < 8
     after = {r["worker"] for r in rows[killed_at + 1:]}   # (one row may have been on its way)
     assert str(victim.pid) not in {w.rsplit(":", 1)[1] for w in after}
+
+
+def test_cosim_run_refuses_a_seed_out_of_range(tmp_path, fmu_paths, capsys):
+    """Instance k gets seed + 1000 k, a 32-bit FMI Integer: 4 instances allow 0 .. 2^31-1-4000."""
+    code = main(["run", "paper_simulation", "--seed", str(2**31 - 4000), "--stop-time", "0.01",
+                 "--no-plots", "--fmu-dir", str(fmu_dir(fmu_paths)), "--out", str(tmp_path)])
+    assert code == 2
+    assert "seed = 2147479648; allowed: an integer from 0 to 2147479647" in capsys.readouterr().err

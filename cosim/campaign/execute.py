@@ -62,8 +62,31 @@ def _install_fmu(digest: str, name: str, blob: bytes) -> Path:
     return path
 
 
+def _stop_profiler() -> None:
+    """Stop this Dask worker's statistical profiler. It samples the running task's stack every
+    10 ms and keeps a profile tree per second for an hour (`profile_history`): with a run's
+    deep stacks that is ~0.2 MB of dicts per run a worker never gives back (measured,
+    docs/campaigns.md), and the sampling slows the run. Done on the worker's event loop."""
+    try:
+        from distributed import get_worker
+        worker = get_worker()
+    except (ImportError, ValueError):       # not in a Dask worker (tests, plain calls)
+        return
+
+    def stop():
+        for name in ("profile", "profile-cycle"):
+            callback = worker.periodic_callbacks.pop(name, None)
+            if callback is not None:
+                callback.stop()
+        worker.profile_history.clear()
+        worker.profile_keys_history.clear()
+
+    worker.loop.add_callback(stop)
+
+
 def _set_up(shared: Shared):
     if _cache["token"] != shared.token:
+        _stop_profiler()
         old = _cache.get("pool")
         if old is not None:
             old.close()
@@ -186,7 +209,9 @@ def _connect(c: runset.Campaign):
     from distributed import Client, LocalCluster
     if c.scheduler:
         return Client(c.scheduler, timeout="30s"), None
+    import dask
     n = c.workers or os.cpu_count() or 1
+    dask.config.set({"distributed.worker.profile.enabled": False})   # see _stop_profiler
     # processes, one thread each: pythonfmu FMUs of one process share one interpreter
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                            dashboard_address=None, silence_logs=logging.ERROR)
