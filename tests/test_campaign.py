@@ -286,3 +286,43 @@ def test_cosim_run_refuses_a_seed_out_of_range(tmp_path, fmu_paths, capsys):
                  "--no-plots", "--fmu-dir", str(fmu_dir(fmu_paths)), "--out", str(tmp_path)])
     assert code == 2
     assert "seed = 2147479648; allowed: an integer from 0 to 2147479647" in capsys.readouterr().err
+
+
+def test_campaign_file_and_sample_file(tmp_path):
+    """A campaign file says what the options say; `cosim sample` writes a file --vary-file
+    reads back exactly (repr of each double)."""
+    assert main(["sample", str(tmp_path / "lhs.csv"), "-n", "5", "--range",
+                 "rigid_body.mass=7:9", "--seed", "1"]) == 0
+    samples = runset.read_samples(tmp_path / "lhs.csv")
+    assert len(samples) == 5 and all(7.0 <= s["rigid_body.mass"] <= 9.0 for s in samples)
+    assert samples == runset.latin_hypercube({"rigid_body.mass": (7.0, 9.0)}, 5, seed=1)
+    (tmp_path / "c.toml").write_text(
+        'scenario = "paper_simulation"\ncases = ["adrc"]\nseeds = "3-5"\nstop_time = 1.0\n'
+        'record = "full"\nsamples = "lhs.csv"\n[vary]\n"dryden_wind.W20" = [5, 10]\n'
+        '[set]\n"dryden_wind.start_time" = 0.0\n')
+    c = runset.load_campaign(tmp_path / "c.toml")
+    assert (c.cases, c.seeds, c.stop_time, c.record) == (["adrc"], [3, 4, 5], 1.0, "full")
+    assert c.vary == {"dryden_wind.W20": [5, 10]} and c.samples == samples
+    runs = runset.expand(c, c.cases, "S", {}, 1.0)
+    assert len(runs) == 1 * 2 * 5 * 3                # cases x W20 x sample rows x seeds
+    (tmp_path / "bad.toml").write_text('seed = "1-3"\n')
+    with pytest.raises(ScenarioError, match="unknown key.*seed.*allowed: cases"):
+        runset.load_campaign(tmp_path / "bad.toml")
+
+
+def test_direct_runs_in_a_campaign_match_the_fmi_bytes(tmp_path, fmu_paths):
+    """--direct: the same slave classes without FMI give the same results.csv."""
+    rows = {}
+    for direct in (False, True):
+        c = runset.Campaign(seeds=[4], overrides=WIND_NOW, stop_time=STOP, record="full",
+                            out=tmp_path / f"camp{direct}", cases=["adrc"], direct=direct)
+        p = execute.plan(c, fmu_dir(fmu_paths), log=lambda *_: None)
+        (r,) = p.runs
+        rows[direct] = execute.run_one({"run_id": r.run_id, "case": r.case, "seed": r.seed,
+                                        "params": {}}, p.shared)
+    assert rows[True][0]["status"] == "completed"
+    assert zlib.decompress(rows[True][1]["results.csv"]) == \
+        zlib.decompress(rows[False][1]["results.csv"])
+    if execute._cache.get("pool") is not None:
+        execute._cache["pool"].close()
+    execute._cache["token"] = None

@@ -13,6 +13,8 @@ import math
 import os
 from pathlib import Path
 
+from cosim.scenario import ScenarioError
+
 HEAD = ["run_id", "case", "seed"]
 TAIL = ["status", "message", "wall_s", "rtf"]
 WORKER = ["worker", "worker_run", "rss_mb"]      # which process ran it, its nth run, its RSS
@@ -50,11 +52,11 @@ class Manifest:
             try:
                 first_metric = header.index("rtf") + 1
             except ValueError:
-                raise ValueError(f"{self.path}: not a campaign manifest (no rtf column)")
+                raise ScenarioError(f"{self.path}: not a campaign manifest (no rtf column)")
             self.metrics = [h for h in header[first_metric:] if h not in fixed]
             extra = [h for h in header[3:header.index("status")] if h not in self.varied]
             if extra or len(header[3:header.index("status")]) != len(self.varied):
-                raise ValueError(f"{self.path}: its varied columns "
+                raise ScenarioError(f"{self.path}: its varied columns "
                                  f"({', '.join(header[3:header.index('status')]) or 'none'}) "
                                  f"are not this campaign's ({', '.join(self.varied) or 'none'}); "
                                  "use another --out folder")
