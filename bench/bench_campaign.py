@@ -81,17 +81,24 @@ def campaign(fmu_dir: Path, out: Path, seeds: str, stop: float, workers: int) ->
 
 def bench_throughput(fmu_dir: Path, runs: int, stop: float, reps: int) -> None:
     print(f"\n2. throughput: {runs} runs of {stop:g} s, LocalCluster, best of {reps}")
-    best = {}
+    best, cores, cpu = {}, {}, {}
     for rep in range(reps):
         for workers in (1, 2):       # interleaved, so that a busy spell hits both
             out = Path(tempfile.mkdtemp(prefix=f"bench-tp{workers}-"))
             counts = campaign(fmu_dir, out, f"1-{runs}", stop, workers)
             rate = counts["completed"] / counts["run_s"] * 60.0
-            best[workers] = max(best.get(workers, 0.0), rate)
-    print(f"   {'workers':>8s} {'runs/min':>9s}")
+            with open(out / "manifest.csv", newline="") as f:
+                cpu_s = sorted(float(r["cpu_s"]) for r in csv.DictReader(f))
+            if rate > best.get(workers, 0.0):
+                best[workers] = rate
+                cores[workers] = sum(cpu_s) / counts["run_s"]   # CPU the workers got
+                cpu[workers] = cpu_s[len(cpu_s) // 2]
+    print(f"   {'workers':>8s} {'runs/min':>9s} {'CPU s/run':>10s} {'cores used':>11s}")
     for w, rate in best.items():
-        print(f"   {w:8d} {rate:9.1f}")
-    print(f"   2 workers / 1 worker = {best[2] / best[1]:.2f}x (target >= 1.7x)")
+        print(f"   {w:8d} {rate:9.1f} {cpu[w]:10.3f} {cores[w]:11.2f}")
+    print(f"   2 workers / 1 worker = {best[2] / best[1]:.2f}x (target >= 1.7x); "
+          "'cores used' is CPU time of the runs / wall time: below 2 with 2 workers, other "
+          "processes had the cores")
 
 
 def bench_memory(fmu_dir: Path, runs: int, stop: float) -> None:

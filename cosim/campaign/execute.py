@@ -115,6 +115,7 @@ def run_one(job: dict, shared: Shared) -> tuple[dict, dict]:
     from cosim.master import run_case
     from cosim.results import Results
 
+    cpu_started = time.process_time()
     resolved, files, factory = _set_up(shared)
     row = {"run_id": job["run_id"], "case": job["case"], "seed": job["seed"], **job["params"],
            "status": "failed", "message": "", "wall_s": None, "rtf": None, "metrics": {}}
@@ -143,7 +144,7 @@ def run_one(job: dict, shared: Shared) -> tuple[dict, dict]:
         shutil.rmtree(scratch, ignore_errors=True)
     _runs[0] += 1
     row.update(worker=f"{socket.gethostname()}:{os.getpid()}", worker_run=_runs[0],
-               rss_mb=round(_rss_mb(), 2))
+               rss_mb=round(_rss_mb(), 2), cpu_s=round(time.process_time() - cpu_started, 4))
     return row, saved
 
 

@@ -17,7 +17,8 @@ from cosim.scenario import ScenarioError
 
 HEAD = ["run_id", "case", "seed"]
 TAIL = ["status", "message", "wall_s", "rtf"]
-WORKER = ["worker", "worker_run", "rss_mb"]      # which process ran it, its nth run, its RSS
+# which process ran it, its how-manieth run, its resident memory after it, CPU seconds it took
+WORKER = ["worker", "worker_run", "rss_mb", "cpu_s"]
 
 
 def _cell(v) -> str:
