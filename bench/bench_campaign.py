@@ -123,18 +123,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--fmu-dir", type=Path, default=ROOT / "build" / "fmus")
+    ap.add_argument("--section", type=int, choices=(1, 2, 3), action="append",
+                    help="run only this section (repeatable)")
     args = ap.parse_args()
+    todo = set(args.section or (1, 2, 3))
     from cosim.build import build_fmus
     build_fmus(args.fmu_dir)
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at start\n")
-    if args.quick:
-        bench_reuse(args.fmu_dir, 20, 0.5)
-        bench_throughput(args.fmu_dir, 12, 0.5, 1)
-        bench_memory(args.fmu_dir, 60, 0.1)
-    else:
-        bench_reuse(args.fmu_dir, 40, 0.5)
-        bench_throughput(args.fmu_dir, 40, 0.5, 2)
-        bench_memory(args.fmu_dir, 200, 0.1)
+    sizes = ((20, 12, 1, 60) if args.quick else (40, 40, 2, 200))
+    if 1 in todo:
+        bench_reuse(args.fmu_dir, sizes[0], 0.5)
+    if 2 in todo:
+        bench_throughput(args.fmu_dir, sizes[1], 0.5, sizes[2])
+    if 3 in todo:
+        bench_memory(args.fmu_dir, sizes[3], 0.1)
     print(f"\nload average {os.getloadavg()[0]:.1f} at the end (other processes share the cores)")
 
 
