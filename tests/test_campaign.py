@@ -78,6 +78,8 @@ def test_latin_hypercube_has_one_point_per_stratum():
 
 # -- statistics ---------------------------------------------------------------------------------
 def test_summary_mean_std_and_bootstrap_interval():
+    """Sample mean and standard deviation (ddof 1); the BCa bootstrap interval of the mean
+    (Efron 1987) lies inside the data's range and around the mean."""
     x = np.array([1.0, 2.0, 3.0, 4.0, 10.0])
     s = stats.summarize(x)
     assert (s.n, s.mean) == (5, 4.0)
