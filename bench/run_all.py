@@ -67,7 +67,7 @@ def timed_case(resolved, files, out_dir: Path, stop: float, factory=None) -> dic
     first comes at the first step, the last after the last row)."""
     from cosim.master import run_case
     marks = []
-    outcome = run_case(resolved, CASE, files, out_dir, resolved.expand, stop_time=stop,
+    outcome = run_case(resolved, CASE, files, out_dir, stop_time=stop,
                        progress=lambda f: marks.append((time.perf_counter(), time.process_time())),
                        instance_factory=factory)
     if not outcome.ok:
@@ -245,7 +245,7 @@ def memory_child(stop: float, out_dir: str, fmu_dir: str) -> None:
         marks.append(time.perf_counter())
         if not at_start:
             at_start.append(_memory_kb("VmRSS"))
-    outcome = run_case(resolved, CASE, files, Path(out_dir), resolved.expand, stop_time=stop,
+    outcome = run_case(resolved, CASE, files, Path(out_dir), stop_time=stop,
                        progress=progress)
     if not outcome.ok:
         raise SystemExit(f"memory run failed: {outcome.message}")

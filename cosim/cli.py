@@ -180,6 +180,8 @@ def make_parser() -> argparse.ArgumentParser:
 
     from cosim.check.command import add_parser as add_check_parser
     add_check_parser(sub, _parse_value)
+    from cosim.campaign.commands import add_parsers   # sweep, report, sample (issue 18)
+    add_parsers(sub)
     return p
 
 

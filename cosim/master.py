@@ -22,7 +22,7 @@ from cosim import run_folder
 from cosim.fmu_instance import FmuError, FmuInstance
 from cosim.interrupt import deferred_interrupt
 from cosim.results import CsvRecorder, versions, write_json
-from cosim.scenario import Resolved, ScenarioError, is_multiple
+from cosim.scenario import Resolved, ScenarioError, check_seed, is_multiple
 from fmus.common.ticks import tick_clock
 
 _TICK_TOLERANCE = 1e-9
@@ -85,6 +85,8 @@ def case_parameters(resolved: Resolved, case_name: str, overrides: dict | None =
     `seed` replaces the scenario's; each instance with a `seed` parameter gets its own stream
     `seed + 1000 k` (k its place in [fmus]). Raises `ScenarioError` before anything runs."""
     sc = resolved.scenario
+    if seed is not None:
+        check_seed(seed, len(sc.instances), "seed")
     case = sc.case(case_name)
     seed = sc.seed if seed is None else seed
     params: dict[str, dict[str, float]] = {i.name: {} for i in sc.instances}
@@ -262,7 +264,6 @@ def preflight(resolved: Resolved, case_name: str, fmu_files: dict[str, Path],
 
 
 def run_case(resolved: Resolved, case_name: str, fmu_files: dict[str, Path], out_dir: Path,
-             parameter_names: Callable[[str], list[str]] | None = None,
              overrides: dict | None = None, stop_time: float | None = None,
              progress: Callable[[float], None] | None = None,
              instance_factory: Callable | None = None, seed: int | None = None,
@@ -272,8 +273,7 @@ def run_case(resolved: Resolved, case_name: str, fmu_files: dict[str, Path], out
     `fmu_files` maps instance name to .fmu. `instance_factory(instance, path)` makes the object
     an instance is stepped through: by default an `FmuInstance` of the .fmu;
     `cosim.direct.direct_factory()` runs the same slave classes in this process without FMI.
-    `seed` replaces the scenario's seed. `parameter_names` is accepted for older callers and
-    unused (names expand through `resolved`).
+    `seed` replaces the scenario's seed (`cosim run --seed`, campaigns).
 
     `scheme` (default: the scenario's) is "gauss-seidel": each due FMU, in the scenario's order,
     steps on the latest outputs of those before it; or "jacobi", as libcosim's fixed-step

@@ -116,7 +116,7 @@ def run(options: RunOptions, log: Callable[[str], None] = print) -> list[RunOutc
 
                 def one(case=case, progress=progress):
                     system, system_files, overrides, seed = systems[case.name]
-                    return run_case(system, case.name, system_files, out_dir, None, overrides,
+                    return run_case(system, case.name, system_files, out_dir, overrides,
                                     options.stop_time, progress, seed=seed)
                 outcome = run_isolated(out_dir / case.name, one) if options.isolate else one()
                 log(f"{case.name}: {outcome.status}, {outcome.end_time:g} s simulated in "

@@ -175,12 +175,13 @@ def _unknown_keys(path, table: dict, allowed: set, where: str) -> None:
                                 f"allowed: {', '.join(sorted(allowed))}")
 
 
-def check_seed(seed, n_instances: int, key: str) -> None:
+def check_seed(seed, n_instances: int, key: str = "seed") -> int:
     """Each instance gets seed + 1000 k (master.case_parameters), which must stay a 32-bit FMI
-    Integer."""
+    Integer. Returns the seed."""
     seed_max = 2**31 - 1 - 1000 * n_instances
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= seed_max:
         raise ScenarioError(f"{key} = {seed!r}; allowed: an integer from 0 to {seed_max}")
+    return seed
 
 
 def parse(data: dict, path: Path) -> Scenario:

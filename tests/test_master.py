@@ -26,7 +26,7 @@ def write_scenario(tmp_path: Path, toy_fmu: Path, body: str, name: str = "toy") 
 def run_toy(path: Path, out: Path, case: str = "default"):
     sc = scenario_mod.load(path)
     resolved, files = prepare(sc, out / "fmus")
-    return run_case(resolved, case, files, out, resolved.expand), out / case
+    return run_case(resolved, case, files, out), out / case
 
 
 OSCILLATOR = """
@@ -178,7 +178,7 @@ def test_scenario_errors_name_file_and_key(tmp_path, toy_fmu, body, message):
     with pytest.raises(ScenarioError) as info:
         sc = scenario_mod.load(path)
         resolved, files = prepare(sc, tmp_path / "fmus")
-        run_case(resolved, "default", files, tmp_path / "out", resolved.expand)
+        run_case(resolved, "default", files, tmp_path / "out")
     assert message in str(info.value)
     assert "\n" not in str(info.value)
     if "whole multiple" not in message:

@@ -55,7 +55,7 @@ def _both(tmp_path: Path, scenario_path: Path, fmu_dir: Path, factory, case="def
     resolved, files = prepare(sc, fmu_dir)
     out = {}
     for label, make in (("fmi", None), ("direct", factory)):
-        outcome = run_case(resolved, case, files, tmp_path / label, resolved.expand,
+        outcome = run_case(resolved, case, files, tmp_path / label,
                            stop_time=stop_time, instance_factory=make)
         out[label] = outcome
     return out

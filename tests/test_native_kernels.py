@@ -152,7 +152,7 @@ def test_whole_runs_through_the_fmus_are_identical_with_and_without_kernels(
             assert fmu.get("compiled_step") == int(env), label
         finally:
             fmu.close()
-        out = run_case(resolved, case, files, tmp_path / label, resolved.expand, stop_time=1.0)
+        out = run_case(resolved, case, files, tmp_path / label, stop_time=1.0)
         assert out.ok, out.message
         text[label] = (out.case_dir / "results.csv").read_text()
     assert len(text["native"].splitlines()) == 1002
