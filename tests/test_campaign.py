@@ -111,23 +111,23 @@ def test_reused_instances_give_the_bytes_of_fresh_runs(tmp_path, fmu_paths):
     """Runs on one worker process through its pool (fmi2Reset between runs), a rejected
     parameter in between, are byte for byte the runs of `cosim run --seed` made afresh."""
     c = runset.Campaign(seeds=[1, 2], overrides=WIND_NOW, stop_time=STOP, record="full",
-                        out=tmp_path / "camp", vary={"dryden_wind.airspeed": [10.0, -5.0]},
+                        out=tmp_path / "camp", vary={"ftadrc_controller.td_h0": [0.01, 0.0005]},
                         cases=["ftadrc"])
     p = execute.plan(c, fmu_dir(fmu_paths), log=lambda *_: None)
     rows = []
-    for r in p.runs:                 # airspeed 10 for seeds 1, 2, then -5 (rejected) for both
+    for r in p.runs:                 # td_h0 0.01 for seeds 1, 2, then 0.0005 (the FMU rejects it) for both
         rows.append(execute.run_one({"run_id": r.run_id, "case": r.case, "seed": r.seed,
                                      "params": dict(r.params)}, p.shared))
     assert [row["status"] for row, _ in rows] == ["completed", "completed", "failed", "failed"]
-    assert "airspeed = -5.0 m/s; allowed: >= 1 m/s" in rows[2][0]["message"]
+    assert "td_h0 = 0.0005 s; allowed: >= sample_period" in rows[2][0]["message"]
     # after the failures, the pool's instances run seed 2 again: still the fresh bytes
     again = execute.run_one({"run_id": "x", "case": "ftadrc", "seed": 2,
-                             "params": {"dryden_wind.airspeed": 10.0}}, p.shared)
+                             "params": {"ftadrc_controller.td_h0": 0.01}}, p.shared)
     assert execute._cache["pool"].reused >= 8
     fresh = {}
     for seed in (1, 2):
         run(RunOptions(scenario="paper_simulation", out_dir=tmp_path / f"fresh{seed}",
-                       cases=["ftadrc"], overrides={**WIND_NOW, "dryden_wind.airspeed": 10.0},
+                       cases=["ftadrc"], overrides={**WIND_NOW, "ftadrc_controller.td_h0": 0.01},
                        stop_time=STOP, seed=seed, fmu_dir=fmu_dir(fmu_paths), plots=False,
                        progress=False), log=lambda *_: None)
         fresh[seed] = (tmp_path / f"fresh{seed}" / "ftadrc" / "results.csv").read_bytes()
@@ -144,24 +144,24 @@ def test_reused_instances_give_the_bytes_of_fresh_runs(tmp_path, fmu_paths):
 def test_sweep_on_a_local_cluster_resumes_and_matches_cosim_run(tmp_path, fmu_paths):
     out = tmp_path / "camp"
     args = ["sweep", "paper_simulation", "--seeds", "1,2", "--stop-time", str(STOP),
-            "--set", "dryden_wind.start_time=0", "--vary", "dryden_wind.airspeed=10,-5",
+            "--set", "dryden_wind.start_time=0", "--vary", "ftadrc_controller.td_h0=0.01,0.0005",
             "--record", "full", "--workers", "1", "--fmu-dir", str(fmu_dir(fmu_paths)),
             "--out", str(out)]
     assert main(args) == 1                          # some runs failed: not a success
     rows = read_rows(out)
     assert len(rows) == 2 * 2 * 2 == len({r["run_id"] for r in rows})
     done = [r for r in rows if r["status"] == "completed"]
-    assert {(r["case"], r["seed"], r["dryden_wind.airspeed"]) for r in done} == \
-        {(c, s, "10") for c in ("ftadrc", "adrc") for s in ("1", "2")}
+    assert {(r["case"], r["seed"], r["ftadrc_controller.td_h0"]) for r in done} == \
+        {(c, s, "0.01") for c in ("ftadrc", "adrc") for s in ("1", "2")}
     failed = [r for r in rows if r["status"] == "failed"]
-    assert len(failed) == 4 and all("allowed: >= 1 m/s" in r["message"] for r in failed)
+    assert len(failed) == 4 and all("allowed: >= sample_period" in r["message"] for r in failed)
     assert float(done[0]["peak_duty"]) > 0.0 and float(done[0]["rtf"]) > 0.0
 
     # the same case and seed through the `cosim` command
     adrc2 = next(r for r in done if (r["case"], r["seed"]) == ("adrc", "2"))
     subprocess.run([sys.executable, "-m", "cosim.cli", "run", "paper_simulation", "--case",
                     "adrc", "--seed", "2", "--set", "dryden_wind.start_time=0", "--set",
-                    "dryden_wind.airspeed=10", "--stop-time", str(STOP), "--no-plots",
+                    "ftadrc_controller.td_h0=0.01", "--stop-time", str(STOP), "--no-plots",
                     "--fmu-dir", str(fmu_dir(fmu_paths)), "--out", str(tmp_path / "single")],
                    check=True, capture_output=True)
     assert (tmp_path / "single" / "adrc" / "results.csv").read_bytes() == \
