@@ -36,10 +36,14 @@ def enabled() -> bool:
 
 
 def library_name(source: Path, cc: str | None = None) -> str:
-    """`<stem>-<digest>.<platform>.so`: the digest covers the source, CFLAGS and, for the user
-    cache, the compiler command `cc` (`$CC` may carry flags of its own). The library `cosim
-    build` puts beside the source in an FMU is named without it: the FMU comes with it."""
+    """`<stem>-<digest>.<platform>.so`: the digest covers the source, the headers beside it,
+    CFLAGS and, for the user cache, the compiler command `cc` (`$CC` may carry flags of its
+    own). The library `cosim build` puts beside the source in an FMU is named without it: the
+    FMU comes with it."""
     h = hashlib.sha256(Path(source).read_bytes())
+    for header in sorted(Path(source).parent.glob("*.h")):   # what it may #include "..."
+        h.update(header.name.encode())
+        h.update(header.read_bytes())
     h.update(" ".join(CFLAGS).encode())
     if cc is not None:
         h.update(cc.encode())

@@ -11,6 +11,10 @@ so the instant `t0` is executed for real exactly once, in the first doStep, with
 importer set for it (which may differ from those at initialisation). If the inputs do not change
 in between, the preview and the real sample are identical.
 
+Compiled step: with the library `cosim build` bundles beside `ftadrc.c` (kernel.py), each doStep
+is one call into C; without it (or with COSIM_NATIVE=0) the Python model runs, with the same
+doubles (output `compiled_step` says which).
+
 A doStep is all or nothing: if a sample raises ValueError (a non-finite result) the controller's
 state and its sample counter go back to where they were before the step, the step returns
 fmi2Discard with the message logged (see fmu_harness).
@@ -28,7 +32,7 @@ if _FROM_FMU:
     sys.path.insert(0, _HERE)
 try:
     from fmus.common.fmu_harness import TableSlave
-    from fmus.ftadrc_controller import controller, interface
+    from fmus.ftadrc_controller import controller, interface, kernel
 finally:
     if _FROM_FMU:
         sys.path.remove(_HERE)
@@ -39,6 +43,7 @@ finally:
 # ControllerOutputs as written by publish, in this order (consecutive in the table)
 _OUTPUTS = ("duty", "tau_cmd", "tau_alloc", "dtau_hat", "mu", "xi3_hat", "sigma", "sigma_norm",
             "rho_td", "branch", "saturated", "levant_axes")
+KERNEL_SOURCE = "fmus/ftadrc_controller/ftadrc.c"     # its compiled library lies beside it
 
 
 class FtadrcController(TableSlave):
@@ -57,6 +62,10 @@ class FtadrcController(TableSlave):
         self._thrust = ix["thrust_ref"][0]
         self._out = self.block(*_OUTPUTS)
         self._samples = ix["samples"][0]
+        self._in_block = self.block("rho_meas", "omega_meas", "euler_ref", "thrust_ref")
+        self._out_real = self.block(*_OUTPUTS[:9])
+        self._out_int = (ix["branch"][0], ix["saturated"][0], ix["levant_axes"][0], self._samples)
+        self._compiled = ix["compiled_step"][0]
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self.t0 = float(start_time or 0.0)
@@ -68,7 +77,15 @@ class FtadrcController(TableSlave):
 
     def setup_model(self):
         params = self.record(controller.FtadrcParams)       # ValueError: logged by the harness
-        self.ctrl = controller.SampledController(params)
+        # the compiled step if there is one for this platform (bundled by `cosim build`; an
+        # FMU never compiles, this package used in-process may, into the user cache)
+        source = os.path.join(self.resources, KERNEL_SOURCE) if self.resources else kernel.SOURCE
+        lib = kernel.load(build_if_missing=not _FROM_FMU, source=source)
+        if lib is not None:
+            self.ctrl = kernel.CompiledController(lib, params)
+        else:
+            self.ctrl = controller.SampledController(params)
+        self.values[self._compiled] = int(lib is not None)
         self.next_k = 0
         pristine = self.ctrl.get_state()
         try:
@@ -84,6 +101,14 @@ class FtadrcController(TableSlave):
         k = self.next_k
         if n_end <= k:
             return                                           # no instant in [t, t+h): hold
+        if isinstance(ctrl, kernel.CompiledController):   # all or nothing in C
+            r = ctrl.run(self.values[self._in_block], n_end - k)
+            self.next_k = n_end
+            v = self.values
+            v[self._out_real] = r[0:26]
+            a, b, c, d = self._out_int
+            v[a], v[b], v[c], v[d] = int(r[26]), int(r[27]), int(r[28]), int(r[29])
+            return
         rho, omega, ref, thrust = self._read_inputs()
         saved = ctrl.get_state()
         try:

@@ -106,4 +106,9 @@ VARIABLES = (
             min=0.0),
     *vector("adrc_r1", 3, "parameter", "ADRC: NLSEF acceleration bound r1", "1/s2",
             _P.adrc_r1, min=0.0),
+    # -- last, so that the value references above stay as they were --------------------------
+    *scalar("compiled_step", "output",
+            "1: each sample runs the compiled controller bundled for this platform (ftadrc.c, "
+            "the same doubles as the Python model), 0: the Python model (COSIM_NATIVE=0 turns "
+            "compiled steps off)", "", 0, min=0, max=1, kind="Integer", **_OUT),
 )

@@ -1,0 +1,129 @@
+"""ctypes binding of `ftadrc.c`: `SampledController.sample` compiled, the same doubles.
+
+`CompiledController(lib, params)` behaves as `controller.SampledController(params)` (`sample`,
+`get_state`, `set_state`, `samples`, `outputs`, `h`) and adds `run(inputs, n)`: `n` samples
+with the same 10 inputs in one call, all or nothing, as the FMU's doStep needs them.
+`load(build_if_missing, source)` finds or builds the library (`fmus.common.native`).
+"""
+from __future__ import annotations
+
+import ctypes
+from dataclasses import fields
+from pathlib import Path
+
+from fmus.common import native
+from fmus.ftadrc_controller.controller import ControllerOutputs, FtadrcParams
+
+SOURCE = Path(__file__).with_name("ftadrc.c")
+N_IN, N_OUT = 10, 30       # ftadrc_run: inputs; outputs (26 reals, 3 integers, samples)
+
+_D = ctypes.POINTER(ctypes.c_double)
+
+
+def _param_type(f):
+    if f.name == "algorithm":
+        return ctypes.c_int
+    return ctypes.c_double * 3 if isinstance(f.default, tuple) else ctypes.c_double
+
+
+class _Params(ctypes.Structure):
+    """`ftadrc_params`: the fields of FtadrcParams, in their order (ftadrc.h)."""
+    _fields_ = [(f.name, _param_type(f)) for f in fields(FtadrcParams)]
+
+
+_V3 = ctypes.c_double * 3
+
+
+class _State(ctypes.Structure):
+    """`ftadrc_state` (ftadrc.h)."""
+    _fields_ = [("started", ctypes.c_int), ("samples", ctypes.c_long), ("td1", _V3),
+                ("td2", _V3), ("z1", _V3), ("z2", _V3), ("z3", _V3), ("prev_sel", _V3),
+                ("tau_f", _V3)]
+
+
+_VP = ctypes.c_void_p
+SIGNATURES = {
+    "ftadrc_init": ([_VP, ctypes.POINTER(_Params)], ctypes.c_int),
+    "ftadrc_run": ([_VP, _D, ctypes.c_int, _D], ctypes.c_int),
+    "ftadrc_get_state": ([_VP, ctypes.POINTER(_State)], None),
+    "ftadrc_set_state": ([_VP, ctypes.POINTER(_State)], None),
+    "ftadrc_sizeof": ([ctypes.c_int], ctypes.c_size_t),
+}
+
+
+def load(build_if_missing: bool = False, source: Path | str = SOURCE) -> ctypes.CDLL | None:
+    """The library of `source` (an FMU passes the copy in its own resources folder), or None;
+    also None if its structures do not have the layout this binding assumes."""
+    lib = native.load(Path(source), build_if_missing, SIGNATURES)
+    if lib is None:
+        return None
+    if (lib.ftadrc_sizeof(0), lib.ftadrc_sizeof(2)) != (ctypes.sizeof(_Params),
+                                                        ctypes.sizeof(_State)):
+        return None
+    return lib
+
+
+def outputs_from(r) -> ControllerOutputs:
+    """ControllerOutputs from `ftadrc_run`'s output block."""
+    return ControllerOutputs(duty=tuple(r[0:4]), tau_cmd=tuple(r[4:7]), tau_alloc=tuple(r[7:10]),
+                             dtau_hat=tuple(r[10:13]), mu=tuple(r[13:16]),
+                             xi3_hat=tuple(r[16:19]), sigma=tuple(r[19:22]), sigma_norm=r[22],
+                             rho_td=tuple(r[23:26]), branch=int(r[26]), saturated=int(r[27]),
+                             levant_axes=int(r[28]))
+
+
+class CompiledController:
+    """The compiled `SampledController` (both algorithms); `params` already validated."""
+
+    def __init__(self, lib: ctypes.CDLL, params: FtadrcParams):
+        self.p = params
+        self.h = params.sample_period
+        words = -(-lib.ftadrc_sizeof(1) // 8)
+        self._c = (ctypes.c_double * words)()      # the ftadrc_controller, 8-byte aligned
+        cp = _Params(**{f.name: getattr(params, f.name) for f in fields(FtadrcParams)})
+        if lib.ftadrc_init(self._c, ctypes.byref(cp)):
+            raise ValueError(f"ftadrc_init refused the parameters {params!r}")
+        self._lib = lib
+        self._run = lib.ftadrc_run
+        self._in = (ctypes.c_double * N_IN)()
+        self._out = (ctypes.c_double * N_OUT)()
+        self._state = _State()
+        self.outputs = ControllerOutputs()
+
+    @property
+    def samples(self) -> int:
+        self._lib.ftadrc_get_state(self._c, ctypes.byref(self._state))
+        return self._state.samples
+
+    def run(self, inputs, n: int = 1) -> list:
+        """`n` >= 1 samples with `inputs` (rho_meas, omega_meas, euler_ref, thrust_ref: 10
+        floats); returns the output block (`N_OUT` floats, ftadrc.h: ftadrc_run). On a
+        non-finite result the state is as before and ValueError says which sample, as
+        `SampledController.sample` does."""
+        self._in[:] = inputs
+        failed = self._run(self._c, self._in, n, self._out)
+        if failed:
+            k = self.samples + failed - 1
+            raise ValueError(f"controller sample {k}: non-finite result "
+                             f"(rho_meas = {tuple(inputs[0:3])}, "
+                             f"omega_meas = {tuple(inputs[3:6])})")
+        return self._out[:]
+
+    def sample(self, rho_meas, omega_meas, euler_ref, thrust_ref: float) -> ControllerOutputs:
+        r = self.run([*rho_meas, *omega_meas, *euler_ref, thrust_ref])
+        self.outputs = outputs_from(r)
+        return self.outputs
+
+    def get_state(self):
+        """The same tuple as `SampledController.get_state`."""
+        s = _State()
+        self._lib.ftadrc_get_state(self._c, ctypes.byref(s))
+        return (bool(s.started), tuple(s.td1), tuple(s.td2), tuple(s.z1), tuple(s.z2),
+                tuple(s.z3), tuple(s.prev_sel), tuple(s.tau_f), s.samples, self.outputs)
+
+    def set_state(self, state) -> None:
+        (started, td1, td2, z1, z2, z3, prev_sel, tau_f, samples, self.outputs) = state
+        s = _State(started=int(started), samples=samples, td1=_V3(*td1), td2=_V3(*td2),
+                   z1=_V3(*z1), z2=_V3(*z2), z3=_V3(*z3), prev_sel=_V3(*prev_sel),
+                   tau_f=_V3(*tau_f))
+        self._lib.ftadrc_set_state(self._c, ctypes.byref(s))
