@@ -191,3 +191,27 @@ def test_fmu_runs_the_compiled_controller_and_the_same_results(tmp_path, fmu_pat
             text[label] = (out.case_dir / "results.csv").read_text()
         assert len(text["native"].splitlines()) > 100
         assert text["native"] == text["python"], case
+
+
+@pytest.mark.skipif(_cc() is None or shutil.which("make") is None, reason="no cc or make")
+def test_c_example_replays_the_recorded_run_with_the_simulated_duties(tmp_path):
+    """examples/c_controller: its Makefile (-Wall -Wextra -pedantic: no warning) builds the
+    plain C main loop, which feeds the recorded
+    sensor data (from a co-simulation run with the Python controller) to ftadrc.c and reports the
+    largest difference from the recorded duties: exactly 0 in double, small but not 0 in float
+    (single precision, 24-bit mantissa: well under 1e-3 of a duty)."""
+    example = CHECKOUT / "examples" / "c_controller"
+    found = {}
+    for real, extra in (("double", []), ("float", ["FLOAT=1"])):
+        exe = tmp_path / f"replay_{real}"
+        build = subprocess.run(["make", "-s", "-C", str(example), *extra, f"CC={_cc()}",
+                                f"OUT={exe}", str(exe)], capture_output=True, text=True)
+        assert build.returncode == 0 and "warning" not in build.stderr, build.stderr
+        run = subprocess.run([str(exe), str(example / "sensors.csv")], capture_output=True,
+                             text=True, timeout=60)
+        assert run.returncode == 0, run.stderr
+        last = run.stdout.strip().splitlines()[-1]
+        assert last.startswith(f"300 samples ({real})"), last
+        found[real] = float(last.rsplit(" ", 1)[1])
+    assert found["double"] == 0.0
+    assert 0.0 < found["float"] < 1e-3
