@@ -94,8 +94,9 @@ FRESH_PROCESS = textwrap.dedent("""
 
 
 def test_fmus_load_one_after_another_in_a_fresh_process(fmu_paths, tmp_path):
-    """... and MotorProp steps with the kernel compiled into it by the build (issue 6), which an
-    FMU never compiles: the kernel cache stays empty; here with no C compiler on the PATH."""
+    """... and MotorProp, RigidBody and FtadrcController step with the compiled steps the build
+    put into them (issues 6, 15), which an FMU never compiles: the kernel cache stays empty;
+    here with no C compiler on the PATH."""
     import os
     from fmus.common import native
     paths = [str(fmu_paths[n]) for n in FMU_NAMES]
@@ -114,21 +115,28 @@ def test_fmus_load_one_after_another_in_a_fresh_process(fmu_paths, tmp_path):
         assert r["steps_finite"], model
         assert r["fmus_from_bundle"], f"{model}: imported fmus from outside its own resources"
     assert native.compiler() is not None, "the build needs a C compiler for the kernels"
-    assert report["MotorProp"]["compiled_step"] == 1
+    for model in ("MotorProp", "RigidBody", "FtadrcController"):
+        assert report[model]["compiled_step"] == 1, model
     assert not (tmp_path / "cache").exists()
 
 
 @pytest.mark.parametrize("name", FMU_NAMES)
-def test_only_motor_prop_carries_its_compiled_step_built_from_this_source(fmu_paths, name):
-    """The build compiles fmus/motor_prop/kernel.c into MotorProp only (the other FMUs bundle
-    the source but never use it), under the name of this source's digest."""
+def test_each_fmu_carries_only_its_own_compiled_step_built_from_this_source(fmu_paths, name):
+    """The build compiles fmus/<name>/*.c into that FMU only (the others bundle the source but
+    never use it), under the name of this source's digest; DrydenWind has none."""
     import zipfile
     from fmus.common import native
-    from fmus.motor_prop import kernel
+    from fmus.ftadrc_controller import kernel as ctl_kernel
+    from fmus.motor_prop import kernel as motor_kernel
+    from fmus.rigid_body import kernel as rb_kernel
+    sources = {"motor_prop": motor_kernel.SOURCE, "rigid_body": rb_kernel.SOURCE,
+               "ftadrc_controller": ctl_kernel.SOURCE}
     with zipfile.ZipFile(fmu_paths[name]) as z:
-        libraries = [n for n in z.namelist() if "/kernel-" in n]
-    expected = [f"resources/fmus/motor_prop/{native.library_name(kernel.SOURCE)}"]
-    assert libraries == (expected if name == "motor_prop" else [])
+        libraries = [n for n in z.namelist() if n.startswith("resources/")
+                     and n.endswith((".so", ".dll", ".dylib"))]
+    expected = [f"resources/fmus/{name}/{native.library_name(sources[name])}"] \
+        if name in sources else []
+    assert libraries == expected
 
 
 def test_fmu_in_a_python_host_runs_its_bundled_code_and_leaves_the_host_alone(fmu_paths):

@@ -1,10 +1,11 @@
-"""The compiled motor_prop step (fmus/motor_prop/kernel.c) against the Python model it reproduces.
+"""The compiled motor_prop and rigid_body steps (fmus/*/kernel.c) against the Python models they
+reproduce (the controller's: tests/test_ftadrc_kernel.py).
 
-The kernel is the Python step's arithmetic in C, operation for operation (kernel.c header), so
+Each kernel is the Python step's arithmetic in C, operation for operation (kernel.c headers), so
 the two must give the same doubles bit for bit, not merely close ones: on random parameters,
 states and inputs covering both ESC modes, duty clipping, governor saturation, damaged
-propellers, wind and sub-stepping; and over whole co-simulation runs through the built FMUs
-(results.csv byte for byte). The loader (fmus.common.native) must fall back to the Python
+propellers, wind, eccentric mass (non-diagonal inertia), shadow-set switches and sub-stepping;
+and over whole co-simulation runs through the built FMUs (results.csv byte for byte). The loader (fmus.common.native) must fall back to the Python
 model, with a warning naming the file, when a kernel cannot be built.
 """
 from __future__ import annotations
@@ -18,6 +19,7 @@ import pytest
 
 from fmus.common import native
 from fmus.motor_prop import bemt, kernel as motor_kernel, model as motor
+from fmus.rigid_body import kernel as rb_kernel, model as rb
 from fmu_runner import open_fmu
 
 TABLE = bemt.load_blade_table(Path(motor.__file__).with_name("data") / "blade_table2.csv")
@@ -38,6 +40,13 @@ def motor_lib(kernel_cache):
     if native.compiler() is None:
         pytest.fail("a C compiler is needed to test the kernels (issue 6)")
     lib = motor_kernel.load(build_if_missing=True)
+    assert lib is not None
+    return lib
+
+
+@pytest.fixture(scope="module")
+def rb_lib(kernel_cache):
+    lib = rb_kernel.load(build_if_missing=True)
     assert lib is not None
     return lib
 
@@ -109,6 +118,48 @@ def test_motor_exact_bemt_mode_runs_python(motor_lib):
     assert not m.native
 
 
+def rb_state(m):
+    return repr((m.rho, m.omega, m.rho_dot, m.rho_ddot, m.omega_dot, m.tau_body, m.euler,
+                 m._tau_in, m._h_r, m.time))
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_rigid_body_kernel_gives_the_python_steps_doubles(rb_lib, seed):
+    """Eq. 3 with docs/deviations.md M1, M2 (RK4 with sub-steps, shadow switch of Eq. 5)."""
+    rng = random.Random(100 + seed)
+    kw = {"max_substep": rng.choice([1e-3, 4e-4, 1e-2])}
+    if seed % 2:                                   # eccentric mass: non-diagonal J, weight
+        kw.update(eccentric_mass=rng.uniform(0.2, 1.0),
+                  eccentric_position=tuple(rng.uniform(-0.2, 0.2) for _ in range(3)))
+    if seed % 4 >= 2:                              # tumbling: shadow-set switches
+        kw.update(initial_euler=(rng.uniform(-3, 3), rng.uniform(-1.5, 1.5), rng.uniform(-3, 3)),
+                  initial_omega=tuple(rng.gauss(0.0, 4.0) for _ in range(3)))
+    params = rb.RigidBodyParams(**kw)
+    py, c = rb.RigidBodyModel(params), rb.RigidBodyModel(params, kernel_lib=rb_lib)
+    assert c.native and not py.native
+    for k in range(250):
+        h = rng.choice([1e-3, 5e-3, 2.5e-4])
+        inputs = () if rng.random() < 0.2 else (              # () = hold the previous inputs
+            [rng.uniform(0.0, 40.0) for _ in range(4)], [rng.uniform(0.0, 1.5) for _ in range(4)],
+            [rng.uniform(0.0, 500.0) for _ in range(4)], [rng.gauss(0.0, 2.0) for _ in range(3)])
+        py.step(h, *inputs)
+        c.step(h, *inputs)
+        assert rb_state(c) == rb_state(py), f"step {k}"
+
+
+def test_rigid_body_kernel_reports_bad_inputs_like_python_and_keeps_the_state(rb_lib):
+    for lib in (None, rb_lib):
+        m = rb.RigidBodyModel(kernel_lib=lib)
+        m.step(1e-3, [20.0] * 4, [0.6] * 4, [370.0] * 4, [0.0] * 3)
+        before = rb_state(m)
+        with pytest.raises(ValueError, match=r"non-finite inputs: \(nan, nan, 0\.0, 0\.0\)"):
+            m.step(1e-3, [1.0, 2.0, float("nan"), 4.0], [0.0] * 4, [0.0] * 4, [0.0] * 3)
+        assert rb_state(m) == before
+        with pytest.raises(ValueError, match=r"non-finite state after the step: \((nan|-?inf)"):
+            m.step(1e-3, [1e308, 1e308, 0.0, 0.0], [0.0] * 4, [0.0] * 4, [0.0] * 3)
+        assert rb_state(m) == before
+
+
 def test_kernel_library_name_follows_the_source(tmp_path):
     src = tmp_path / "k.c"
     src.write_text("double f(double x) { return x; }\n")
@@ -129,6 +180,7 @@ def test_kernels_off_by_environment(monkeypatch, motor_lib):
     with warnings.catch_warnings():
         warnings.simplefilter("error")                  # off is not a failure: no warning
         assert motor_kernel.load(build_if_missing=True) is None
+        assert rb_kernel.load(build_if_missing=True) is None
 
 
 @pytest.mark.parametrize("scenario, case", [("wind_damaged_prop", "ftadrc"),
@@ -136,8 +188,9 @@ def test_kernels_off_by_environment(monkeypatch, motor_lib):
 def test_whole_runs_through_the_fmus_are_identical_with_and_without_kernels(
         tmp_path, fmu_paths, monkeypatch, scenario, case):
     """1 s of a shipped scenario through the built FMUs (wind with a damaged propeller from
-    t = 0; an eccentric mass): results.csv byte for byte the same with the kernel and with
-    COSIM_NATIVE=0 (the FMU reads it when it initialises), and the kernel did run."""
+    t = 0; an eccentric mass): results.csv byte for byte the same with the compiled steps and
+    with COSIM_NATIVE=0 (the FMUs read it when they initialise), and the compiled steps did
+    run (motor, rigid body, controller)."""
     from cosim import scenario as scenario_mod
     from cosim.master import run_case
     from cosim.runner import prepare
@@ -146,12 +199,13 @@ def test_whole_runs_through_the_fmus_are_identical_with_and_without_kernels(
     text = {}
     for label, env in (("native", "1"), ("python", "0")):
         monkeypatch.setenv("COSIM_NATIVE", env)
-        fmu = open_fmu(fmu_paths["motor_prop"], f"probe_{label}")
-        try:
-            fmu.init()
-            assert fmu.get("compiled_step") == int(env), label
-        finally:
-            fmu.close()
+        for name in ("motor_prop", "rigid_body", "ftadrc_controller"):
+            fmu = open_fmu(fmu_paths[name], f"probe_{label}")
+            try:
+                fmu.init()
+                assert fmu.get("compiled_step") == int(env), (name, label)
+            finally:
+                fmu.close()
         out = run_case(resolved, case, files, tmp_path / label, resolved.expand, stop_time=1.0)
         assert out.ok, out.message
         text[label] = (out.case_dir / "results.csv").read_text()

@@ -76,4 +76,9 @@ VARIABLES = (
             _S.sensor_sample_time, min=0.0),
     *scalar("seed", "parameter", "Seed of the sensor noise stream", "", _S.seed, min=0,
             kind="Integer"),
+    # -- last, so that the value references above stay as they were --------------------------
+    *scalar("compiled_step", "output",
+            "1: each step runs the compiled kernel bundled for this platform (kernel.c, the "
+            "same doubles as the Python model), 0: the Python model (COSIM_NATIVE=0 turns "
+            "kernels off)", "", 0, min=0, max=1, kind="Integer"),
 )

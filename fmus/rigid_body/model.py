@@ -37,7 +37,10 @@ always has `|rho| <= 1` and the attitude `R(rho)` is continuous through the swit
 
 Implementation: the RK4 kernel works on plain Python floats (a 6-float state is several times
 faster this way than with numpy 3-vectors); `fmus.rigid_body.reference` holds a numpy version
-built on `fmus.common.mrp`, and the tests hold the two against each other.
+built on `fmus.common.mrp`, and the tests hold the two against each other. With `kernel_lib`
+(`fmus.rigid_body.kernel.load()`) `step` runs `kernel.c`, the same step written out in C
+operation for operation: the same doubles, several times faster (issue 6). The Python step stays
+the reference: change the physics here first, then there (tests/test_native_kernels.py).
 """
 from __future__ import annotations
 
@@ -46,6 +49,7 @@ from dataclasses import dataclass, fields
 from typing import Sequence
 
 from fmus.common import airframe, mrp
+from fmus.rigid_body import kernel
 
 Vec3 = tuple[float, float, float]
 
@@ -198,7 +202,10 @@ class RigidBodyModel:
     the dynamics, `(B_dot omega + B omega_dot) / 4`, with the current inputs.
     """
 
-    def __init__(self, params: RigidBodyParams | None = None, start_time: float = 0.0):
+    def __init__(self, params: RigidBodyParams | None = None, start_time: float = 0.0,
+                 kernel_lib=None):
+        """`kernel_lib`: the compiled step (`fmus.rigid_body.kernel.load()`), used instead of
+        the Python step, which it reproduces bit for bit; None: Python."""
         p = params or RigidBodyParams()
         self.params = p
         j = p.inertia_tensor()
@@ -220,6 +227,14 @@ class RigidBodyModel:
         self._tau_in: Vec3 = (0.0, 0.0, 0.0)
         self._h_r = 0.0
         self.set_inputs()
+        self._kernel = None
+        if kernel_lib is not None:
+            self._kernel = kernel.RigidBodyKernel(self, kernel_lib)
+
+    @property
+    def native(self) -> bool:
+        """Whether `step` runs the compiled kernel."""
+        return self._kernel is not None
 
     # -- inputs --------------------------------------------------------------------------
     def input_torque(self, thrust: Sequence[float], motor_torque: Sequence[float],
@@ -319,6 +334,9 @@ class RigidBodyModel:
         step succeeds; ValueError on a non-finite result or bad `h`."""
         if not h > 0.0 or not math.isfinite(h):
             raise ValueError(f"step size {h!r} s; allowed: finite and > 0")
+        if self._kernel is not None:
+            self._step_native(h, thrust, motor_torque, rotor_speed, tau_ext)
+            return
         if thrust is not None:
             tau = self.input_torque(thrust, motor_torque, tau_ext)
             s1, s2, s3, s4 = self._spin
@@ -362,6 +380,22 @@ class RigidBodyModel:
         self._tau_in, self._h_r = tau, h_r
         self.time += h
         self._update_outputs()
+
+    def _step_native(self, h, thrust, motor_torque, rotor_speed, tau_ext) -> None:
+        """`step` through the kernel: the same state, outputs and errors as the Python step."""
+        inputs = None if thrust is None else (thrust, motor_torque, rotor_speed, tau_ext)
+        status, x, held, out = self._kernel.step(h, self.rho + self.omega,
+                                                 self._tau_in + (self._h_r,), inputs)
+        if status == kernel.BAD_INPUTS:
+            _check_finite(tuple(x), "inputs")
+        if status == kernel.BAD_STATE:
+            _check_finite(tuple(x), "state after the step")
+        self.rho, self.omega = tuple(x[0:3]), tuple(x[3:6])
+        self._tau_in, self._h_r = tuple(held[0:3]), held[3]
+        self.time += h
+        self.rho_dot, self.rho_ddot, self.omega_dot = (tuple(out[0:3]), tuple(out[3:6]),
+                                                       tuple(out[6:9]))
+        self.tau_body, self.euler = tuple(out[9:12]), tuple(out[12:15])
 
     # -- outputs -------------------------------------------------------------------------
     def _update_outputs(self) -> None:

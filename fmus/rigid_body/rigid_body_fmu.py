@@ -12,13 +12,16 @@ if _FROM_FMU:
     sys.path.insert(0, _HERE)
 try:
     from fmus.common.fmu_harness import TableSlave
-    from fmus.rigid_body import interface, model, sensors
+    from fmus.rigid_body import interface, kernel, model, sensors
 finally:
     if _FROM_FMU:
         sys.path.remove(_HERE)
         for _n in [n for n in sys.modules if n.split(".")[0] == "fmus"]:
             del sys.modules[_n]
         sys.modules.update(_HOST)
+
+
+KERNEL_SOURCE = "fmus/rigid_body/kernel.c"    # inside the FMU's resources; its library beside it
 
 
 class RigidBody(TableSlave):
@@ -32,12 +35,19 @@ class RigidBody(TableSlave):
         # dict or getattr loop per step costs more than the model step's own arithmetic).
         self._in = tuple(self.block(name) for name in _INPUTS)
         self._out = self.block(*_OUTPUTS)
+        self._compiled = self.index["compiled_step"][0]
 
     def setup_experiment(self, start_time, stop_time, tolerance):
         self.start_time = float(start_time or 0.0)
 
     def setup_model(self):
-        self.model = model.RigidBodyModel(self.record(model.RigidBodyParams), self.start_time)
+        # the compiled step if there is one for this platform (bundled by `cosim build`; an
+        # FMU never compiles, this package used in-process may, into the user cache)
+        source = os.path.join(self.resources, KERNEL_SOURCE) if self.resources else kernel.SOURCE
+        lib = kernel.load(build_if_missing=not _FROM_FMU, source=source)
+        self.model = model.RigidBodyModel(self.record(model.RigidBodyParams), self.start_time,
+                                          kernel_lib=lib)
+        self.values[self._compiled] = int(self.model.native)
         self.sensor = sensors.Sensor(self.record(sensors.SensorParams), self.start_time)
         v = self.values
         self.model.set_inputs(*(v[s] for s in self._in))
