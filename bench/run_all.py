@@ -8,19 +8,21 @@ Nothing here is asserted; the targets are printed next to the numbers. Wall time
 down even when this process keeps its own core: CPU time then grows with wall time): the best
 of several runs is shown. Sections:
 
-1. Real-time factor (simulated s / wall s) of `paper_simulation`, FTADRC case, 30 s: controller
+1. Real-time factor (simulated s / wall s; targets: >= 25 through fmpy, >= 60 in process,
+   printed, never asserted) of `paper_simulation`, FTADRC case, 30 s: controller
    at 1 kHz, plant at 1 ms, 57 columns recorded every ms, through the real master and the built
    FMUs on fmpy. Side by side (interleaved, best of `--reps`), the same `run_case` loop with
    `cosim.direct.DirectInstance`: the same slave classes in this process, no FMI. FMI / direct
-   is the ratio of the two loop times. "case" times include loading and initialising the FMUs;
-   "loop" times are the stepping loop alone (from the first step to the last row written).
+   is the ratio of the two loop times, FMI's cost per tick their difference. "case" times
+   include loading and initialising the FMUs; "loop" times are the stepping loop alone (from the first step to the last row written).
    Then the same with rows recorded every 10 ms (`bench/paper_simulation_record_10ms.toml`),
    to show what formatting 57 floats per 1 ms row costs.
 2. Where a step's time goes (one instrumented 10 s run per path): microseconds per 1 ms tick in
    each FMU's fmi2SetReal / fmi2DoStep / fmi2GetReal as the master calls them, the CSV row,
    and the rest of the loop. The timers add about 0.1 us per call.
 3. The per-FMU benchmarks (bench/bench_<name>.py, run from here): microseconds per doStep through
-   fmpy, per controller sample for each algorithm, BEMT exact vs fast.
+   fmpy, per controller sample for each algorithm, BEMT exact vs fast; then the controller in
+   C (bench/bench_ftadrc_c.py without its Cortex-M4 part): ns per sample, target <= 2 us.
 4. Peak memory of a 600 s run against a 60 s run, both through the FMI path, each in a fresh
    child process: its peak resident set (VmHWM of /proc/self/status; not ru_maxrss, which on
    Linux also counts the pages of this parent the child had before exec). Also the resident set
@@ -50,7 +52,9 @@ sys.path.insert(1, str(BENCH))
 
 SCENARIO, CASE = "paper_simulation", "ftadrc"
 RECORD_10MS = BENCH / "paper_simulation_record_10ms.toml"   # the same, rows every 10 ms
-TARGETS = {"rtf": 10.0, "ratio": 1.5, "sample_us": 50.0, "memory": 0.10}
+# issue 15: real-time factor through fmpy and in process; the C controller's sample
+TARGETS = {"rtf": 25.0, "rtf_direct": 60.0, "sample_us": 50.0, "sample_c_ns": 2000.0,
+           "memory": 0.10}
 
 
 # -- 1. real-time factor, FMI vs direct --------------------------------------------------------
@@ -274,7 +278,18 @@ def verdict(ok: bool) -> str:
     return "meets target" if ok else "ABOVE target"
 
 
-def report(rtf, attribution, fmu_rows, memory, rtf_10ms=None) -> str:
+def bench_c_controller(stop: float, fmu_dir: Path) -> list[str]:
+    """bench/bench_ftadrc_c.py (host part): ns per sample of the C controller, both algorithms,
+    double and float, over `stop` s of the paper scenario; its output lines."""
+    run = subprocess.run([sys.executable, str(BENCH / "bench_ftadrc_c.py"), "--skip-m4",
+                          "--stop-time", str(stop), "--fmu-dir", str(fmu_dir)],
+                         capture_output=True, text=True, cwd=str(ROOT))
+    if run.returncode != 0:
+        return [f"bench_ftadrc_c.py failed: {run.stderr.strip().splitlines()[-1:]}"]
+    return run.stdout.rstrip().splitlines()
+
+
+def report(rtf, attribution, fmu_rows, memory, rtf_10ms=None, c_lines=None) -> str:
     lines = []
     add = lines.append
     if rtf:
@@ -301,9 +316,12 @@ def report(rtf, attribution, fmu_rows, memory, rtf_10ms=None) -> str:
         add(f"- real-time factor through FMI: **{stop / f['loop']['best']:.2f}** "
             f"(case incl. setup {stop / f['case']['best']:.2f}); target >= "
             f"{TARGETS['rtf']:g}: {verdict(stop / f['loop']['best'] >= TARGETS['rtf'])}")
-        add(f"- FMI / direct (loop times, side by side): **{ratio:.2f}** (CPU times "
-            f"{f['cpu']['best'] / d['cpu']['best']:.2f}); target <= "
-            f"{TARGETS['ratio']:g}: {verdict(ratio <= TARGETS['ratio'])}")
+        add(f"- real-time factor in process (`cosim.direct`, the same slaves, no FMI): "
+            f"**{stop / d['loop']['best']:.2f}**; target >= {TARGETS['rtf_direct']:g}: "
+            f"{verdict(stop / d['loop']['best'] >= TARGETS['rtf_direct'])}")
+        add(f"- FMI / direct (loop times, side by side): {ratio:.2f} (CPU times "
+            f"{f['cpu']['best'] / d['cpu']['best']:.2f}); FMI costs "
+            f"{(f['loop']['best'] - d['loop']['best']) / stop * 1e3:.1f} us per tick")
         if rtf_10ms:
             r10 = rtf_10ms["fmi"]["loop"]["best"]
             add(f"- with rows every 10 ms: real-time factor through FMI {stop / r10:.2f}, "
@@ -339,6 +357,19 @@ def report(rtf, attribution, fmu_rows, memory, rtf_10ms=None) -> str:
             add("")
             add(f"- controller sample (model): worst {max(samples):.1f} us; target <= "
                 f"{TARGETS['sample_us']:g} us: {verdict(max(samples) <= TARGETS['sample_us'])}")
+        add("")
+    if c_lines:
+        add("## 3b. The controller in C (bench/bench_ftadrc_c.py, host part)")
+        add("")
+        add("```")
+        lines.extend(c_lines)
+        add("```")
+        worst = [float(x.split()[3]) for x in c_lines if x.split()[1:2] == ["double"]]
+        if worst:
+            add("")
+            add(f"- C controller sample (double): worst {max(worst):.0f} ns; target <= "
+                f"{TARGETS['sample_c_ns']:g} ns: "
+                f"{verdict(max(worst) <= TARGETS['sample_c_ns'])}")
         add("")
     if memory:
         (short, a), (long_, b) = sorted(memory.items())
@@ -388,6 +419,10 @@ def main(argv=None) -> None:
     if not args.no_fmu_benches:
         print("[3/4] per-FMU benchmarks ...", file=sys.stderr)
         fmu_rows = bench_fmus(fmu_dir, args.quick)
+    c_lines = []
+    if not args.no_fmu_benches:
+        print("[3b/4] controller in C ...", file=sys.stderr)
+        c_lines = bench_c_controller(10.0 if args.quick else 30.0, fmu_dir)
     memory = {}
     if not args.no_memory:
         stops = (6.0, 60.0) if args.quick else (60.0, 600.0)
@@ -396,7 +431,7 @@ def main(argv=None) -> None:
     import platform
     print(f"# Benchmarks ({platform.python_version()}, {os.cpu_count()} CPUs, "
           f"{time.perf_counter() - started:.0f} s)\n")
-    print(report(rtf, attribution, fmu_rows, memory, rtf_10ms))
+    print(report(rtf, attribution, fmu_rows, memory, rtf_10ms, c_lines))
     if args.json:
         data = {"rtf": rtf, "rtf_record_10ms": rtf_10ms, "attribution": {k: {" ".join(kk): vv for kk, vv in v.items()}
                                             for k, v in attribution.items()},
