@@ -16,7 +16,8 @@ of several runs is shown. Sections:
    is the ratio of the two loop times, FMI's cost per tick their difference. "case" times
    include loading and initialising the FMUs; "loop" times are the stepping loop alone (from the first step to the last row written).
    Then the same with rows recorded every 10 ms (`bench/paper_simulation_record_10ms.toml`),
-   to show what formatting 57 floats per 1 ms row costs.
+   to show what formatting 57 floats per 1 ms row costs. 1b: the compiled steps against the
+   Python models (COSIM_NATIVE=0), both paths, interleaved run by run.
 2. Where a step's time goes (one instrumented 10 s run per path): microseconds per 1 ms tick in
    each FMU's fmi2SetReal / fmi2DoStep / fmi2GetReal as the master calls them, the CSV row,
    and the rest of the loop. The timers add about 0.1 us per call.
@@ -98,6 +99,32 @@ def bench_rtf(fmu_dir: Path, stop: float, reps: int, scenario=SCENARIO) -> dict:
                             "median": statistics.median(r[key] for r in rs)}
                       for key in ("case", "loop", "cpu")}
     return out
+
+
+def bench_compiled_ab(fmu_dir: Path, stop: float, reps: int) -> dict:
+    """The compiled steps against the Python models (COSIM_NATIVE=0, read by each FMU when it
+    initialises), interleaved run by run in this process, through FMI and direct: best loop
+    wall and CPU time of each."""
+    from cosim.direct import direct_factory
+    resolved, files = prepared(fmu_dir)
+    runs: dict = defaultdict(list)
+    saved = os.environ.get("COSIM_NATIVE")
+    try:
+        with tempfile.TemporaryDirectory(prefix="bench_ab_") as tmp:
+            for r in range(reps):
+                for native in ("1", "0"):
+                    os.environ["COSIM_NATIVE"] = native
+                    for label, factory in (("fmi", None), ("direct", direct_factory())):
+                        runs[native, label].append(timed_case(
+                            resolved, files, Path(tmp) / f"{native}{label}{r}", stop, factory))
+    finally:
+        if saved is None:
+            os.environ.pop("COSIM_NATIVE", None)
+        else:
+            os.environ["COSIM_NATIVE"] = saved
+    return {f"{'compiled' if k[0] == '1' else 'python'} {k[1]}":
+            {key: min(r[key] for r in rs) for key in ("loop", "cpu")} | {"stop": stop}
+            for k, rs in runs.items()}
 
 
 # -- 2. attribution ----------------------------------------------------------------------------
@@ -289,7 +316,7 @@ def bench_c_controller(stop: float, fmu_dir: Path) -> list[str]:
     return run.stdout.rstrip().splitlines()
 
 
-def report(rtf, attribution, fmu_rows, memory, rtf_10ms=None, c_lines=None) -> str:
+def report(rtf, attribution, fmu_rows, memory, rtf_10ms=None, c_lines=None, ab=None) -> str:
     lines = []
     add = lines.append
     if rtf:
@@ -328,6 +355,17 @@ def report(rtf, attribution, fmu_rows, memory, rtf_10ms=None, c_lines=None) -> s
                 f"FMI / direct {r10 / rtf_10ms['direct']['loop']['best']:.2f}")
         add(f"- results.csv of both paths identical byte for byte: {rtf['identical']}"
             + (f" (10 ms variant: {rtf_10ms['identical']})" if rtf_10ms else ""))
+        add("")
+    if ab:
+        add("## 1b. Compiled steps (motor, rigid body, controller) vs the Python models "
+            "(COSIM_NATIVE=0), interleaved, best of each")
+        add("")
+        add("| path | steps | real-time factor (loop) | us per tick (wall) | loop CPU, s |")
+        add("|---|---|---|---|---|")
+        for key, r in ab.items():
+            path, steps = key.split()[1], key.split()[0]
+            add(f"| {path} | {steps} | {r['stop'] / r['loop']:.2f} | "
+                f"{r['loop'] / r['stop'] * 1e3:.1f} | {r['cpu']:.2f} |")
         add("")
     if attribution:
         add("## 2. Microseconds per 1 ms tick, by call (instrumented 10 s runs)")
@@ -413,6 +451,8 @@ def main(argv=None) -> None:
     print(f"[1/4] real-time factor, {reps} x {stop:g} s per path ...", file=sys.stderr)
     rtf = bench_rtf(fmu_dir, stop, reps)
     rtf_10ms = bench_rtf(fmu_dir, stop, max(1, reps - 1), RECORD_10MS)
+    print("[1b/4] compiled steps vs Python ...", file=sys.stderr)
+    ab = bench_compiled_ab(fmu_dir, stop, max(1, reps - 2))
     print("[2/4] attribution ...", file=sys.stderr)
     attribution = bench_attribution(fmu_dir, 10.0)
     fmu_rows = []
@@ -431,9 +471,9 @@ def main(argv=None) -> None:
     import platform
     print(f"# Benchmarks ({platform.python_version()}, {os.cpu_count()} CPUs, "
           f"{time.perf_counter() - started:.0f} s)\n")
-    print(report(rtf, attribution, fmu_rows, memory, rtf_10ms, c_lines))
+    print(report(rtf, attribution, fmu_rows, memory, rtf_10ms, c_lines, ab))
     if args.json:
-        data = {"rtf": rtf, "rtf_record_10ms": rtf_10ms, "attribution": {k: {" ".join(kk): vv for kk, vv in v.items()}
+        data = {"rtf": rtf, "rtf_record_10ms": rtf_10ms, "compiled_vs_python": ab, "attribution": {k: {" ".join(kk): vv for kk, vv in v.items()}
                                             for k, v in attribution.items()},
                 "fmus": fmu_rows, "memory": memory}
         Path(args.json).write_text(json.dumps(data, indent=1) + "\n")
