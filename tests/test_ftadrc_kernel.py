@@ -215,3 +215,27 @@ def test_c_example_replays_the_recorded_run_with_the_simulated_duties(tmp_path):
         found[real] = float(last.rsplit(" ", 1)[1])
     assert found["double"] == 0.0
     assert 0.0 < found["float"] < 1e-3
+
+
+def test_pythons_math_is_the_c_librarys_for_the_functions_the_controller_uses():
+    """Bit-for-bit agreement rests on Python calling the same libm as the compiled step (in one
+    process, one libm): `x ** y` is C `pow`, `math.sqrt/sin/cos/exp` are `sqrt/sin/cos/exp`.
+    Checked on random arguments over the ranges the controller uses (|e|^(1/3), ||sigma||^p,
+    (|e|/delta)^eps, sqrt of thrusts, half Euler angles, exp(-h/tau))."""
+    import ctypes
+    import ctypes.util
+    libm = ctypes.CDLL(ctypes.util.find_library("m") or "libm.so.6")
+    for name in ("pow", "sqrt", "sin", "cos", "exp"):
+        f = getattr(libm, name)
+        f.argtypes = [ctypes.c_double] * (2 if name == "pow" else 1)
+        f.restype = ctypes.c_double
+    rng = random.Random(7)
+    for _ in range(20000):
+        x = 10.0 ** rng.uniform(-12.0, 4.0)
+        y = rng.choice([1.0 / 3.0, 2.0 / 3.0, 3.0, -0.5, rng.uniform(0.05, 2.0)])
+        assert (x ** y).hex() == libm.pow(x, y).hex(), (x, y)
+        assert math.sqrt(x).hex() == libm.sqrt(x).hex(), x
+        a = rng.uniform(-math.pi, math.pi) * 0.5
+        assert math.sin(a).hex() == libm.sin(a).hex() and math.cos(a).hex() == libm.cos(a).hex()
+        z = -rng.uniform(0.0, 10.0)
+        assert math.exp(z).hex() == libm.exp(z).hex(), z
