@@ -8,19 +8,22 @@ Nothing here is asserted; the targets are printed next to the numbers. Wall time
 down even when this process keeps its own core: CPU time then grows with wall time): the best
 of several runs is shown. Sections:
 
-1. Real-time factor (simulated s / wall s) of `paper_simulation`, FTADRC case, 30 s: controller
+1. Real-time factor (simulated s / wall s; targets: >= 25 through fmpy, >= 60 in process,
+   printed, never asserted) of `paper_simulation`, FTADRC case, 30 s: controller
    at 1 kHz, plant at 1 ms, 57 columns recorded every ms, through the real master and the built
    FMUs on fmpy. Side by side (interleaved, best of `--reps`), the same `run_case` loop with
    `cosim.direct.DirectInstance`: the same slave classes in this process, no FMI. FMI / direct
-   is the ratio of the two loop times. "case" times include loading and initialising the FMUs;
-   "loop" times are the stepping loop alone (from the first step to the last row written).
+   is the ratio of the two loop times, FMI's cost per tick their difference. "case" times
+   include loading and initialising the FMUs; "loop" times are the stepping loop alone (from the first step to the last row written).
    Then the same with rows recorded every 10 ms (`bench/paper_simulation_record_10ms.toml`),
-   to show what formatting 57 floats per 1 ms row costs.
+   to show what formatting 57 floats per 1 ms row costs. 1b: the compiled steps against the
+   Python models (COSIM_NATIVE=0), both paths, interleaved run by run.
 2. Where a step's time goes (one instrumented 10 s run per path): microseconds per 1 ms tick in
    each FMU's fmi2SetReal / fmi2DoStep / fmi2GetReal as the master calls them, the CSV row,
    and the rest of the loop. The timers add about 0.1 us per call.
 3. The per-FMU benchmarks (bench/bench_<name>.py, run from here): microseconds per doStep through
-   fmpy, per controller sample for each algorithm, BEMT exact vs fast.
+   fmpy, per controller sample for each algorithm, BEMT exact vs fast; then the controller in
+   C (bench/bench_ftadrc_c.py without its Cortex-M4 part): ns per sample, target <= 2 us.
 4. Peak memory of a 600 s run against a 60 s run, both through the FMI path, each in a fresh
    child process: its peak resident set (VmHWM of /proc/self/status; not ru_maxrss, which on
    Linux also counts the pages of this parent the child had before exec). Also the resident set
@@ -50,7 +53,9 @@ sys.path.insert(1, str(BENCH))
 
 SCENARIO, CASE = "paper_simulation", "ftadrc"
 RECORD_10MS = BENCH / "paper_simulation_record_10ms.toml"   # the same, rows every 10 ms
-TARGETS = {"rtf": 10.0, "ratio": 1.5, "sample_us": 50.0, "memory": 0.10}
+# issue 15: real-time factor through fmpy and in process; the C controller's sample
+TARGETS = {"rtf": 25.0, "rtf_direct": 60.0, "sample_us": 50.0, "sample_c_ns": 2000.0,
+           "memory": 0.10}
 
 
 # -- 1. real-time factor, FMI vs direct --------------------------------------------------------
@@ -94,6 +99,32 @@ def bench_rtf(fmu_dir: Path, stop: float, reps: int, scenario=SCENARIO) -> dict:
                             "median": statistics.median(r[key] for r in rs)}
                       for key in ("case", "loop", "cpu")}
     return out
+
+
+def bench_compiled_ab(fmu_dir: Path, stop: float, reps: int) -> dict:
+    """The compiled steps against the Python models (COSIM_NATIVE=0, read by each FMU when it
+    initialises), interleaved run by run in this process, through FMI and direct: best loop
+    wall and CPU time of each."""
+    from cosim.direct import direct_factory
+    resolved, files = prepared(fmu_dir)
+    runs: dict = defaultdict(list)
+    saved = os.environ.get("COSIM_NATIVE")
+    try:
+        with tempfile.TemporaryDirectory(prefix="bench_ab_") as tmp:
+            for r in range(reps):
+                for native in ("1", "0"):
+                    os.environ["COSIM_NATIVE"] = native
+                    for label, factory in (("fmi", None), ("direct", direct_factory())):
+                        runs[native, label].append(timed_case(
+                            resolved, files, Path(tmp) / f"{native}{label}{r}", stop, factory))
+    finally:
+        if saved is None:
+            os.environ.pop("COSIM_NATIVE", None)
+        else:
+            os.environ["COSIM_NATIVE"] = saved
+    return {f"{'compiled' if k[0] == '1' else 'python'} {k[1]}":
+            {key: min(r[key] for r in rs) for key in ("loop", "cpu")} | {"stop": stop}
+            for k, rs in runs.items()}
 
 
 # -- 2. attribution ----------------------------------------------------------------------------
@@ -274,7 +305,18 @@ def verdict(ok: bool) -> str:
     return "meets target" if ok else "ABOVE target"
 
 
-def report(rtf, attribution, fmu_rows, memory, rtf_10ms=None) -> str:
+def bench_c_controller(stop: float, fmu_dir: Path) -> list[str]:
+    """bench/bench_ftadrc_c.py (host part): ns per sample of the C controller, both algorithms,
+    double and float, over `stop` s of the paper scenario; its output lines."""
+    run = subprocess.run([sys.executable, str(BENCH / "bench_ftadrc_c.py"), "--skip-m4",
+                          "--stop-time", str(stop), "--fmu-dir", str(fmu_dir)],
+                         capture_output=True, text=True, cwd=str(ROOT))
+    if run.returncode != 0:
+        return [f"bench_ftadrc_c.py failed: {run.stderr.strip().splitlines()[-1:]}"]
+    return run.stdout.rstrip().splitlines()
+
+
+def report(rtf, attribution, fmu_rows, memory, rtf_10ms=None, c_lines=None, ab=None) -> str:
     lines = []
     add = lines.append
     if rtf:
@@ -301,15 +343,29 @@ def report(rtf, attribution, fmu_rows, memory, rtf_10ms=None) -> str:
         add(f"- real-time factor through FMI: **{stop / f['loop']['best']:.2f}** "
             f"(case incl. setup {stop / f['case']['best']:.2f}); target >= "
             f"{TARGETS['rtf']:g}: {verdict(stop / f['loop']['best'] >= TARGETS['rtf'])}")
-        add(f"- FMI / direct (loop times, side by side): **{ratio:.2f}** (CPU times "
-            f"{f['cpu']['best'] / d['cpu']['best']:.2f}); target <= "
-            f"{TARGETS['ratio']:g}: {verdict(ratio <= TARGETS['ratio'])}")
+        add(f"- real-time factor in process (`cosim.direct`, the same slaves, no FMI): "
+            f"**{stop / d['loop']['best']:.2f}**; target >= {TARGETS['rtf_direct']:g}: "
+            f"{verdict(stop / d['loop']['best'] >= TARGETS['rtf_direct'])}")
+        add(f"- FMI / direct (loop times, side by side): {ratio:.2f} (CPU times "
+            f"{f['cpu']['best'] / d['cpu']['best']:.2f}); FMI costs "
+            f"{(f['loop']['best'] - d['loop']['best']) / stop * 1e3:.1f} us per tick")
         if rtf_10ms:
             r10 = rtf_10ms["fmi"]["loop"]["best"]
             add(f"- with rows every 10 ms: real-time factor through FMI {stop / r10:.2f}, "
                 f"FMI / direct {r10 / rtf_10ms['direct']['loop']['best']:.2f}")
         add(f"- results.csv of both paths identical byte for byte: {rtf['identical']}"
             + (f" (10 ms variant: {rtf_10ms['identical']})" if rtf_10ms else ""))
+        add("")
+    if ab:
+        add("## 1b. Compiled steps (motor, rigid body, controller) vs the Python models "
+            "(COSIM_NATIVE=0), interleaved, best of each")
+        add("")
+        add("| path | steps | real-time factor (loop) | us per tick (wall) | loop CPU, s |")
+        add("|---|---|---|---|---|")
+        for key, r in ab.items():
+            path, steps = key.split()[1], key.split()[0]
+            add(f"| {path} | {steps} | {r['stop'] / r['loop']:.2f} | "
+                f"{r['loop'] / r['stop'] * 1e3:.1f} | {r['cpu']:.2f} |")
         add("")
     if attribution:
         add("## 2. Microseconds per 1 ms tick, by call (instrumented 10 s runs)")
@@ -339,6 +395,19 @@ def report(rtf, attribution, fmu_rows, memory, rtf_10ms=None) -> str:
             add("")
             add(f"- controller sample (model): worst {max(samples):.1f} us; target <= "
                 f"{TARGETS['sample_us']:g} us: {verdict(max(samples) <= TARGETS['sample_us'])}")
+        add("")
+    if c_lines:
+        add("## 3b. The controller in C (bench/bench_ftadrc_c.py, host part)")
+        add("")
+        add("```")
+        lines.extend(c_lines)
+        add("```")
+        worst = [float(x.split()[3]) for x in c_lines if x.split()[1:2] == ["double"]]
+        if worst:
+            add("")
+            add(f"- C controller sample (double): worst {max(worst):.0f} ns; target <= "
+                f"{TARGETS['sample_c_ns']:g} ns: "
+                f"{verdict(max(worst) <= TARGETS['sample_c_ns'])}")
         add("")
     if memory:
         (short, a), (long_, b) = sorted(memory.items())
@@ -382,12 +451,18 @@ def main(argv=None) -> None:
     print(f"[1/4] real-time factor, {reps} x {stop:g} s per path ...", file=sys.stderr)
     rtf = bench_rtf(fmu_dir, stop, reps)
     rtf_10ms = bench_rtf(fmu_dir, stop, max(1, reps - 1), RECORD_10MS)
+    print("[1b/4] compiled steps vs Python ...", file=sys.stderr)
+    ab = bench_compiled_ab(fmu_dir, stop, max(1, reps - 2))
     print("[2/4] attribution ...", file=sys.stderr)
     attribution = bench_attribution(fmu_dir, 10.0)
     fmu_rows = []
     if not args.no_fmu_benches:
         print("[3/4] per-FMU benchmarks ...", file=sys.stderr)
         fmu_rows = bench_fmus(fmu_dir, args.quick)
+    c_lines = []
+    if not args.no_fmu_benches:
+        print("[3b/4] controller in C ...", file=sys.stderr)
+        c_lines = bench_c_controller(10.0 if args.quick else 30.0, fmu_dir)
     memory = {}
     if not args.no_memory:
         stops = (6.0, 60.0) if args.quick else (60.0, 600.0)
@@ -396,9 +471,9 @@ def main(argv=None) -> None:
     import platform
     print(f"# Benchmarks ({platform.python_version()}, {os.cpu_count()} CPUs, "
           f"{time.perf_counter() - started:.0f} s)\n")
-    print(report(rtf, attribution, fmu_rows, memory, rtf_10ms))
+    print(report(rtf, attribution, fmu_rows, memory, rtf_10ms, c_lines, ab))
     if args.json:
-        data = {"rtf": rtf, "rtf_record_10ms": rtf_10ms, "attribution": {k: {" ".join(kk): vv for kk, vv in v.items()}
+        data = {"rtf": rtf, "rtf_record_10ms": rtf_10ms, "compiled_vs_python": ab, "attribution": {k: {" ".join(kk): vv for kk, vv in v.items()}
                                             for k, v in attribution.items()},
                 "fmus": fmu_rows, "memory": memory}
         Path(args.json).write_text(json.dumps(data, indent=1) + "\n")

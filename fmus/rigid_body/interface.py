@@ -82,7 +82,12 @@ VARIABLES = (
             _S.sensor_sample_time, min=1e-6),
     *scalar("seed", "parameter", "Seed of the sensor noise stream", "", _S.seed, min=0,
             kind="Integer"),
-    # -- added for the IMU (docs/model.md#imuahrs); at the end so earlier references stay ----
+    # -- added later, at the end so that earlier value references stay ------------------------
+    *scalar("compiled_step", "output",
+            "1: each step runs the compiled kernel bundled for this platform (kernel.c, the "
+            "same doubles as the Python model), 0: the Python model (COSIM_NATIVE=0 turns "
+            "kernels off)", "", 0, min=0, max=1, kind="Integer"),
+    # the IMU's (docs/model.md#imuahrs)
     *vector("specific_force", 3, "output",
             "Specific force at imu_position (accelerometer truth), body frame: "
             "omega_dot x r + omega x (omega x r) - R(rho) g e_z, position held", "m/s2"),
