@@ -185,7 +185,7 @@ def test_fmu_runs_the_compiled_controller_and_the_same_results(tmp_path, fmu_pat
                 assert fmu.get("compiled_step") == int(env), label
             finally:
                 fmu.close()
-            out = run_case(resolved, case, files, tmp_path / f"{case}_{label}", resolved.expand,
+            out = run_case(resolved, case, files, tmp_path / f"{case}_{label}",
                            stop_time=1.0)
             assert out.ok, out.message
             text[label] = (out.case_dir / "results.csv").read_text()
