@@ -135,8 +135,9 @@ def test_a_run_failing_at_the_start_leaves_no_older_results(tmp_path, toy_fmu):
 
 
 def test_bad_parameters_are_refused_before_anything_is_written(tmp_path, fmu_paths):
-    """A 3-vector given one value, a value below the model description's min, and a value the
-    FMU itself rejects at initialisation (sample period 0): exit 2, the older run untouched."""
+    """A 3-vector given one value, values outside the model description's bounds, and a value
+    the FMU itself rejects at initialisation (the TD's h0 below the sample period): exit 2,
+    the older run untouched."""
     out = tmp_path / "out"
     case = out / "ftadrc"
     case.mkdir(parents=True)
@@ -147,7 +148,9 @@ def test_bad_parameters_are_refused_before_anything_is_written(tmp_path, fmu_pat
             ("rigid_body.inertia=-0.1,0.1,0.2",
              "rigid_body.inertia[1] = -0.1; allowed: 1e-06 to 10000 kg.m2 (model description min, max)"),
             ("ftadrc_controller.sample_period=0",
-             "sample_period = 0.0; allowed: a finite number > 0 (nothing was run or written)"),
+             "ftadrc_controller.sample_period = 0; allowed: 1e-06 to 1 s (model description"),
+            ("ftadrc_controller.td_h0=0.0005",           # within its bounds; the FMU refuses it
+             "td_h0 = 0.0005 s; allowed: >= sample_period"),
             ("ftadrc_controller.euler_ref[1]=0",
              "follows the reference signal references.ftadrc_controller.euler_ref[1]")]:
         proc = cosim("run", "eccentric_mass", "--case", "ftadrc", "--set", setting, "--out", out,
