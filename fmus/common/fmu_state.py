@@ -88,10 +88,25 @@ def _resolve(root: dict, path: tuple):
     return obj
 
 
-def snapshot(root: dict) -> dict:
-    """A deep copy of `root` sharing its structural objects."""
-    memo = {i: obj for i, (obj, _) in structure(root).items()}
-    return copy.deepcopy(root, memo)
+KERNEL_STATES = "__kernel_states__"   # snapshot key: states kept inside structural objects
+
+
+def snapshot(root: dict, kernels: bool = True) -> dict:
+    """A deep copy of `root` sharing its structural objects. A structural object that keeps
+    state of its own (a compiled step's C struct) says so with `get_state` / `set_state`;
+    with `kernels` that state is copied too, under `KERNEL_STATES` by path."""
+    found = structure(root)
+    memo = {i: obj for i, (obj, _) in found.items()}
+    snap = copy.deepcopy(root, memo)
+    if kernels:
+        snap[KERNEL_STATES] = [(path, copy.deepcopy(obj.get_state()))
+                               for obj, path in found.values() if _keeps_state(obj)]
+    return snap
+
+
+def _keeps_state(obj) -> bool:
+    return not isinstance(obj, _CTYPES) and callable(getattr(type(obj), "get_state", None)) \
+        and callable(getattr(type(obj), "set_state", None))
 
 
 class _Pickler(pickle.Pickler):
@@ -153,10 +168,14 @@ def restore(slave, state: dict | bytes, rebuild: Callable[[], None]) -> None:
         fresh = state_root(slave)
         state = _Unpickler(io.BytesIO(saved["body"]), fresh, fmus_modules(slave)).load()
     else:
-        state = snapshot(state)       # the same snapshot may be set again later
+        state = snapshot(state, kernels=False)   # the same snapshot may be set again later
     values = state.pop("values")
+    kernel_states = state.pop(KERNEL_STATES, [])
     slave.values[:] = values          # in place: the registered getters hold this list
     vars(slave).update(state)
+    root = state_root(slave)
+    for path, kernel_state in kernel_states:
+        _resolve(root, path).set_state(copy.deepcopy(kernel_state))
 
 
 def fmus_modules(slave) -> dict[str, dict]:
