@@ -18,7 +18,7 @@ from typing import Callable
 
 from cosim.interrupt import deferred_interrupt
 from cosim.master import RunOutcome
-from cosim.results import Results, write_json
+from cosim.results import CsvRecorder, Results, write_json
 
 
 _FORWARD_AFTER = 0.5   # s
@@ -71,6 +71,27 @@ def _child(run, send) -> None:
     os._exit(code)
 
 
+def _cut_after_last_row(path: Path) -> tuple[int, float]:
+    """Cut `path` after its last whole row (a dead writer leaves the rest of its mapped chunk
+    as zero bytes and maybe half a row); `(rows, time of the last row)`."""
+    with open(path, "r+b") as f:
+        size = f.seek(0, 2)
+        start = max(0, size - CsvRecorder.CHUNK - 65536)   # the zeros are in the last chunk
+        f.seek(start)
+        tail = f.read().rstrip(b"\0")
+        cut = start + tail.rfind(b"\n") + 1
+        f.truncate(cut)
+        f.seek(0)
+        lines = f.read().count(b"\n")
+        rows = max(lines - 1, 0)
+        end_time = 0.0
+        if rows:
+            f.seek(max(0, cut - 65536))
+            last = f.read().splitlines()[-1]
+            end_time = float(last.split(b",", 1)[0])
+    return rows, end_time
+
+
 def _record_death(case_dir: Path, exitcode: int | None, wall_time: float) -> RunOutcome:
     """Cut results.csv after its last whole row; run.json says how the process ended."""
     how = (f"signal {signal.Signals(-exitcode).name}" if exitcode and exitcode < 0
@@ -78,15 +99,7 @@ def _record_death(case_dir: Path, exitcode: int | None, wall_time: float) -> Run
     csv_path = case_dir / "results.csv"
     rows, end_time = 0, 0.0
     if csv_path.exists():
-        data = csv_path.read_bytes()
-        whole = data.rstrip(b"\0")                 # the unused rest of the memory map
-        whole = whole[:whole.rfind(b"\n") + 1]
-        if len(whole) != len(data):
-            csv_path.write_bytes(whole)
-        lines = whole.splitlines()
-        rows = max(len(lines) - 1, 0)
-        if rows:
-            end_time = float(lines[-1].split(b",", 1)[0])
+        rows, end_time = _cut_after_last_row(csv_path)
     meta = Results.read_run(case_dir)
     message = (f"the process running the case died ({how}), most likely inside an FMU; "
                f"results.csv holds the rows up to t = {end_time:g} s")

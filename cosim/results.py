@@ -27,29 +27,32 @@ def csv_line(row) -> bytes:
 
 
 class CsvRecorder:
-    """Streams rows to `results.csv` through a shared memory map of the file.
+    """Streams rows to `results.csv` through a shared memory map of the file's last chunk.
 
     Floats are written exactly (`csv_line`), so a rerun with the same seed can be compared bit
     for bit. Each row is copied into the map as it is made: the kernel's page cache holds it
     from then on, so even a process killed by a crashing FMU leaves every row it made on disk
-    (no system call per row, no buffer to lose). The file is grown in doubling chunks and cut
-    to its length on `close`; a file whose writer died ends in zero bytes after its last row
-    (`cosim.isolate` cuts it).
+    (no system call per row, no buffer to lose). Only one chunk of the file is mapped at a
+    time, so memory does not grow with the run. The file is cut to its length on `close`; a
+    file whose writer died ends in zero bytes after its last row (`cosim.isolate` cuts it).
     """
 
-    _FIRST_CHUNK = 1 << 20
+    CHUNK = 4 << 20     # bytes mapped at a time (a multiple of mmap.ALLOCATIONGRANULARITY)
 
     def __init__(self, path: Path, columns: list[str]):
         self.path = path
         self.columns = columns
         self._fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_TRUNC, 0o644)
-        self._size = self._FIRST_CHUNK
-        os.ftruncate(self._fd, self._size)
-        self._map = mmap.mmap(self._fd, self._size)
-        self._pos = 0
+        self._base = 0      # file offset of the mapped chunk
+        self._pos = 0       # bytes written
+        self._map = self._map_chunk()
         self.rows = -1              # the header is not a row
         self.last_time = math.nan   # time of the last row written
         self._add((",".join(columns) + "\n").encode())
+
+    def _map_chunk(self) -> mmap.mmap:
+        os.ftruncate(self._fd, self._base + self.CHUNK)
+        return mmap.mmap(self._fd, self.CHUNK, offset=self._base)
 
     def write_row(self, time: float, values) -> None:
         """One row: `time`, then `values` (a sequence of floats in column order)."""
@@ -57,13 +60,19 @@ class CsvRecorder:
         self.last_time = time
 
     def _add(self, line: bytes) -> None:
-        end = self._pos + len(line)
-        if end > self._size:
-            while end > self._size:
-                self._size *= 2
-            self._map.resize(self._size)     # grows the file too
-        self._map[self._pos:end] = line
-        self._pos = end
+        at = self._pos - self._base
+        end = at + len(line)
+        while end > self.CHUNK:                 # the line runs into the next chunk
+            fits = self.CHUNK - at
+            self._map[at:] = line[:fits]
+            line = line[fits:]
+            self._pos += fits
+            self._map.close()
+            self._base += self.CHUNK
+            self._map = self._map_chunk()
+            at, end = 0, len(line)
+        self._map[at:end] = line
+        self._pos += len(line)
         self.rows += 1
 
     def close(self) -> None:

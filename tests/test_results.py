@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import mmap
 import struct
 
 import numpy as np
@@ -32,3 +33,17 @@ def test_recorder_and_reader_agree(tmp_path):
     res = Results(tmp_path)
     assert res.vector("a.x", 2)[7].tolist() == [math.sin(7), 1.0 / 8]
     assert res.time[-1] == 9 * 1e-3
+
+
+def test_recorder_maps_one_chunk_at_a_time_and_rows_cross_chunks_whole(tmp_path, monkeypatch):
+    """Rows that straddle the mapped chunks come out whole; the file is cut to its length."""
+    monkeypatch.setattr(CsvRecorder, "CHUNK", mmap.ALLOCATIONGRANULARITY)
+    rec = CsvRecorder(tmp_path / "results.csv", ["time", "a.x[1]", "a.x[2]"])
+    for k in range(3000):
+        rec.write_row(k / 1000, (math.sin(k), math.cos(k) * 1e10))
+    rec.close()
+    text = (tmp_path / "results.csv").read_bytes()
+    assert len(text) > 20 * mmap.ALLOCATIONGRANULARITY and b"\0" not in text
+    res = Results(tmp_path)
+    assert len(res.time) == 3000 and res.time[-1] == 2.999
+    assert res["a.x[2]"].tolist() == [math.cos(k) * 1e10 for k in range(3000)]
