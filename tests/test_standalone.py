@@ -170,3 +170,12 @@ def test_slug_rules():
     assert github_slug("The `fmus` package inside each FMU") == "the-fmus-package-inside-each-fmu"
     assert github_slug("Actuators in the loop: the paper's gains meet its motors") == \
         "actuators-in-the-loop-the-papers-gains-meet-its-motors"
+
+
+def test_no_merge_conflict_left_in_a_file():
+    """A merge that left `<<<<<<<` / `>>>>>>>` lines in a file (the README had two)."""
+    marker = re.compile("^(" + "<" * 7 + "|" + ">" * 7 + ")( |$)")
+    hits = [f"{path.relative_to(ROOT)}:{n}" for path in tracked_files()
+            if (text := _text(path)) is not None
+            for n, line in enumerate(text.splitlines(), 1) if marker.match(line)]
+    assert hits == []
