@@ -1,6 +1,7 @@
 """`cosim export-ssp`: one case of a scenario, as the Jacobi master runs it, as an SSP archive."""
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 from fmpy import read_model_description
@@ -17,7 +18,7 @@ def export_scenario(options: RunOptions, case_name: str | None, out: Path, log=p
     sc = scenario_mod.load(options.scenario)
     case = sc.case(case_name) if case_name else sc.cases[0]
     resolved, files = prepare(sc, options.fmu_dir, log, options.overrides, options.stop_time)
-    jacobi = RunOptions(**{**vars(options), "scheme": "jacobi"})
+    jacobi = dataclasses.replace(options, scheme="jacobi")
     system, system_files, _, _ = case_system(resolved, files, case.name, jacobi, log)
     descriptions = {name: read_model_description(str(path))
                     for name, path in system_files.items()}

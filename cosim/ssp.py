@@ -35,8 +35,6 @@ for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
 
 _BASE_UNIT_KEYS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
-_TYPES = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String",
-          "Enumeration": "Enumeration"}
 
 
 def _q(prefix: str, tag: str) -> str:
@@ -90,7 +88,7 @@ def export_ssp(system: Resolved, case_name: str, fmu_files: dict[str, Path], out
             v = variables[var]
             conn = ET.SubElement(connectors, _q("ssd", "Connector"),
                                  {"name": var, "kind": v.causality})
-            typed = ET.SubElement(conn, _q("ssc", _TYPES[v.type]))
+            typed = ET.SubElement(conn, _q("ssc", v.type))   # ssc:Real, ssc:Integer: as in FMI
             if v.type == "Real" and getattr(v, "unit", None):
                 typed.set("unit", v.unit)
         bindings = ET.SubElement(comp, _q("ssd", "ParameterBindings"))
