@@ -158,7 +158,7 @@ class Plan:
     shared: Shared
 
 
-def plan(c: runset.Campaign, fmu_dir: Path, log: Callable[[str], None] = print) -> Plan:
+def plan(c: runset.Campaign, fmu_dir: Path | None, log: Callable[[str], None] = print) -> Plan:
     """Build and check everything, expand the run set, open the manifest: all before any run."""
     import cloudpickle
     from fmpy import read_model_description
@@ -170,7 +170,7 @@ def plan(c: runset.Campaign, fmu_dir: Path, log: Callable[[str], None] = print) 
     if c.out is None:
         raise ScenarioError("--out: a campaign needs an output folder")
     sc = scenario_mod.load(c.scenario)
-    resolved, files = prepare(sc, Path(fmu_dir), log, c.overrides, c.stop_time)
+    resolved, files = prepare(sc, fmu_dir, log, c.overrides, c.stop_time)
     stop = c.stop_time if c.stop_time is not None else sc.stop_time
     cases = [sc.case(name).name for name in c.cases] if c.cases else [x.name for x in sc.cases]
     descriptions = {k: read_model_description(str(p)) for k, p in files.items()}
@@ -248,7 +248,7 @@ def _lost_row(run: runset.Run, status: str, message: str) -> dict:
             "status": status, "message": message}
 
 
-def run_campaign(c: runset.Campaign, fmu_dir: Path, log: Callable[[str], None] = print,
+def run_campaign(c: runset.Campaign, fmu_dir: Path | None, log: Callable[[str], None] = print,
                  stream=None) -> dict:
     """Run what the manifest does not have yet; returns counts {total, skipped, completed,
     failed}. Ctrl-C (KeyboardInterrupt) writes the runs in flight as interrupted, then raises."""
