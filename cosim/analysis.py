@@ -26,6 +26,8 @@ DEFAULTS = {
     "split_time": None,            # e.g. the time the wind starts: metrics before and after
     "settle_time": 0.0,            # metrics skip the first seconds (initial transient)
     "hold_after_step": 1.5,        # "hold" metrics skip this long after each reference change
+    "tail": 2.0,                   # the last seconds, where a limit cycle shows (tail_p2p)
+    "saturation_margin": 1e-6,     # a duty this close to 0 or 1 counts as saturated
     "nominal_inertia": list(INERTIA_NOMINAL),
 }
 AXES = ("roll", "pitch", "yaw")
@@ -100,9 +102,32 @@ class CaseMetrics:
         return {"case": self.case, **self.values}
 
 
+def step_overshoot_pct(t: np.ndarray, attitude: np.ndarray, reference: np.ndarray) -> float:
+    """Largest overshoot of any reference step, % of the step: after a step of `d` on an axis,
+    until the next change of that axis, max(0, (y - r) sign(d)) / |d|. NaN if no step."""
+    worst = float("nan")
+    for i in range(reference.shape[1]):
+        r = reference[:, i]
+        changes = np.flatnonzero(np.abs(np.diff(r)) > 1e-6) + 1
+        bounds = list(changes) + [len(t)]
+        for start, end in zip(bounds[:-1], bounds[1:]):
+            d = r[start] - r[start - 1]
+            over = np.max((attitude[start:end, i] - r[start]) * np.sign(d)) / abs(d)
+            worst = max(0.0 if math.isnan(worst) else worst, 100.0 * max(0.0, float(over)))
+    return worst
+
+
+def _norm(per_axis: list[float]) -> float:
+    """RMS of the error vector from the per-axis RMS values."""
+    return float(math.sqrt(sum(x * x for x in per_axis)))
+
+
 def case_metrics(case: str, res: Results, analysis: dict) -> CaseMetrics:
     """RMS and max tracking error per axis (deg) before/after `split_time`, the RMS error while
-    holding (away from reference steps), RMS observer error per axis (N m), peak duty."""
+    holding (away from reference steps), the same as norms of the error vector (also over the
+    whole run, `_all`), the largest step overshoot (%), the error's peak-to-peak in the last
+    `tail` seconds (a limit cycle), RMS observer error per axis (N m), peak duty and the share
+    of samples with a duty saturated at 0 or 1 (docs/tuning.md#the-cost uses these)."""
     cfg = settings(analysis)
     t = res.time
     keep = t >= cfg["settle_time"]
@@ -119,13 +144,25 @@ def case_metrics(case: str, res: Results, analysis: dict) -> CaseMetrics:
                 out[f"max_{axis}_err_deg_{label}"] = _peak(err[mask, i])
             for i, axis in enumerate(AXES):
                 out[f"rms_{axis}_hold_err_deg_{label}"] = _rms(err[mask & hold, i])
+        for label, mask in {**windows, "all": keep}.items():
+            out[f"rms_err_norm_deg_{label}"] = _norm([_rms(err[mask, i]) for i in range(3)])
+            out[f"rms_hold_err_norm_deg_{label}"] = _norm([_rms(err[mask & hold, i])
+                                                           for i in range(3)])
+        out["max_overshoot_pct"] = step_overshoot_pct(t, res.vector(cfg["attitude"]),
+                                                      res.vector(cfg["reference"]))
+        tail = t >= t[-1] - cfg["tail"]
+        out["tail_p2p_err_deg"] = float(np.max(np.ptp(err[tail], axis=0))) if tail.any() \
+            else float("nan")
     obs = observer_error(res, cfg)
     if obs is not None:
         for label, mask in windows.items():
             for i, axis in enumerate("xyz"):
                 out[f"rms_obs_err_{axis}_Nm_{label}"] = _rms(obs[mask, i])
     if f"{cfg['duty']}[1]" in res:
-        out["peak_duty"] = float(np.max(res.vector(cfg["duty"], 4)))
+        duty = res.vector(cfg["duty"], 4)
+        out["peak_duty"] = float(np.max(duty))
+        m = cfg["saturation_margin"]
+        out["saturated_share"] = float(np.mean(np.any((duty <= m) | (duty >= 1.0 - m), axis=1)))
     return CaseMetrics(case, out)
 
 

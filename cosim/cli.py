@@ -73,10 +73,17 @@ def cmd_scenarios(args) -> int:
     return 0
 
 
+def _overrides(args) -> dict:
+    """--params FILE values, then --set on top of them."""
+    from cosim.param_file import read_parameters
+    given = read_parameters(args.params) if getattr(args, "params", None) else {}
+    return {**given, **dict(args.set or [])}
+
+
 def cmd_run(args) -> int:
     from cosim.runner import RunOptions, run
     options = RunOptions(scenario=args.scenario, out_dir=args.out, cases=args.case or [],
-                         overrides=dict(args.set or []), stop_time=args.stop_time,
+                         overrides=_overrides(args), stop_time=args.stop_time,
                          seed=args.seed, fmu_dir=args.fmu_dir, plots=not args.no_plots,
                          isolate=True, scheme=args.scheme)
     try:
@@ -149,6 +156,9 @@ def make_parser() -> argparse.ArgumentParser:
     r.add_argument("--case", action="append", help="run only this case (repeatable)")
     r.add_argument("--set", action="append", type=_parse_set, metavar="INST.VAR=VALUE",
                    help="override a parameter or input for every case (repeatable)")
+    r.add_argument("--params", type=Path, default=None, metavar="FILE",
+                   help="a parameter file ([parameters] table, e.g. cosim tune's best.toml) "
+                        "applied to every case; --set values win over it")
     r.add_argument("--stop-time", type=float, default=None, help="simulated seconds")
     r.add_argument("--seed", type=_parse_seed, default=None,
                    help="replace the scenario's seed (wind and noise streams)")
@@ -182,6 +192,8 @@ def make_parser() -> argparse.ArgumentParser:
     add_check_parser(sub, _parse_value)
     from cosim.campaign.commands import add_parsers   # sweep, report, sample (issue 18)
     add_parsers(sub)
+    from cosim.tune.commands import add_parser as add_tune_parser
+    add_tune_parser(sub)
     return p
 
 

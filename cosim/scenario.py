@@ -129,12 +129,27 @@ def _read_with_base(path: Path, seen: list[Path]) -> dict:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    _inline_parameter_files(path, data)
     base = data.pop("base", None)
     if base is None:
         return data
     base_path = (path.parent / f"{base}.toml") if (path.parent / f"{base}.toml").exists() \
         else resolve_path(base)
     return _merge(_read_with_base(base_path, seen + [path]), data)
+
+
+def _inline_parameter_files(path: Path, data: dict) -> None:
+    """A case's `parameters_file` (relative to the file that names it) becomes parameters
+    under the case's own: what a run uses, and what a campaign's digest sees, are the values."""
+    from cosim.param_file import read_parameters
+    for name, table in (data.get("cases") or {}).items():
+        if isinstance(table, dict) and "parameters_file" in table:
+            ref = table.pop("parameters_file")
+            if not isinstance(ref, str):
+                raise ScenarioError(f"{path}: cases.{name}.parameters_file = {ref!r}; allowed: "
+                                    "a path (relative to this file) of a [parameters] file")
+            given = _table(path, table.get("parameters", {}), f"cases.{name}.parameters")
+            table["parameters"] = {**read_parameters(path.parent / ref), **given}
 
 
 def _merge(base: dict, over: dict, where: tuple = ()) -> dict:

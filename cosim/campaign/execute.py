@@ -206,7 +206,9 @@ def need_distributed():
     return distributed
 
 
-def _connect(c: runset.Campaign):
+def connect(c: runset.Campaign):
+    """(client, cluster): the scheduler of `c.scheduler`, else a local cluster (then also
+    returned, to be closed by the caller) of `c.workers` processes."""
     from distributed import Client, LocalCluster
     if c.scheduler:
         return Client(c.scheduler, timeout="30s"), None
@@ -249,9 +251,12 @@ def _lost_row(run: runset.Run, status: str, message: str) -> dict:
 
 
 def run_campaign(c: runset.Campaign, fmu_dir: Path | None, log: Callable[[str], None] = print,
-                 stream=None) -> dict:
+                 stream=None, client=None) -> dict:
     """Run what the manifest does not have yet; returns counts {total, skipped, completed,
-    failed}. Ctrl-C (KeyboardInterrupt) writes the runs in flight as interrupted, then raises."""
+    failed, run_s} and `rows`: {run_id: manifest row} of every run of the campaign, in order.
+    `client`: a Dask client to reuse (`cosim tune` runs many campaigns on one cluster); without
+    it a cluster is made for this campaign and closed after it.
+    Ctrl-C (KeyboardInterrupt) writes the runs in flight as interrupted, then raises."""
     need_distributed()
     from distributed import as_completed
 
@@ -262,9 +267,12 @@ def run_campaign(c: runset.Campaign, fmu_dir: Path | None, log: Callable[[str], 
         f"-> {Path(c.out) / 'manifest.csv'}")
     if not p.todo:
         p.manifest.close()
-        return counts
+        return {**counts, "rows": _rows_of(p)}
     progress = Progress(len(p.runs), counts["skipped"], stream)
-    client, cluster = _connect(c)
+    own_client = client is None
+    cluster = None
+    if own_client:
+        client, cluster = connect(c)
     in_flight: dict[str, tuple[runset.Run, object]] = {}
     try:
         shared = client.scatter(p.shared, broadcast=True, hash=False)
@@ -312,7 +320,12 @@ def run_campaign(c: runset.Campaign, fmu_dir: Path | None, log: Callable[[str], 
     finally:
         progress.finish()
         p.manifest.close()
-        client.close()
+        if own_client:
+            client.close()
         if cluster is not None:
             cluster.close()
-    return counts
+    return {**counts, "rows": _rows_of(p)}
+
+
+def _rows_of(p: Plan) -> dict[str, dict]:
+    return {r.run_id: p.manifest.rows[r.run_id] for r in p.runs if r.run_id in p.manifest.rows}

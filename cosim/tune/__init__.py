@@ -1,0 +1,1 @@
+"""`cosim tune`: the same tuning for both controllers (docs/tuning.md)."""
