@@ -20,16 +20,17 @@ def metrics(fmu_paths, tmp_path_factory):
     fmu_dir = next(iter(fmu_paths.values())).parent
     out = {}
 
-    def get(name):
-        if name not in out:
+    def get(name, cases=("ftadrc", "adrc")):
+        key = (name, tuple(cases))
+        if key not in out:
             d = tmp_path_factory.mktemp(name)
             outcomes = run(RunOptions(scenario=name, out_dir=d, fmu_dir=fmu_dir, plots=False,
-                                      progress=False), log=lambda *_: None)
-            assert [o.status for o in outcomes] == ["completed", "completed"]
+                                      progress=False, cases=list(cases)), log=lambda *_: None)
+            assert [o.status for o in outcomes] == ["completed"] * len(cases)
             sc = scenario.load(name)
-            out[name] = {o.case: analysis.case_metrics(o.case, Results(o.case_dir), sc.analysis).values
-                         for o in outcomes}
-        return out[name]
+            out[key] = {o.case: analysis.case_metrics(o.case, Results(o.case_dir), sc.analysis).values
+                        for o in outcomes}
+        return out[key]
     return get
 
 
