@@ -27,10 +27,11 @@ def plot_convergence(history, spec, path: Path) -> None:
         ax1.plot(*zip(*bad), "x", color="tab:red", label="failed run(s)")
     ax1.plot(idx, [b.evaluation.cost for b in best], "-", color="tab:blue", label="best so far")
     ax1.set_ylabel("cost J (mean ln metric + penalties)")
-    finite = [j for _, j in ok]
-    if finite:
-        lo, hi = min(finite), max(finite)
-        ax1.set_ylim(lo - 0.05 * (hi - lo + 1e-9), hi + 0.05 * (hi - lo + 1e-9))
+    finite = sorted(j for _, j in ok)
+    if finite:     # the better three quarters: a few diverged runs would flatten the rest
+        lo, hi = finite[0], finite[max(0, (3 * len(finite)) // 4 - 1)]
+        pad = 0.05 * (hi - lo) + 1e-9
+        ax1.set_ylim(lo - pad, hi + pad)
     ax1.legend(loc="upper right")
     ax1.grid(True, alpha=0.3)
     for term in spec.terms:
