@@ -163,6 +163,31 @@ def test_nan_input_is_discarded_with_a_message_and_loses_nothing(path):
         bad.close()
 
 
+def test_capped_lin_bandwidth_is_a_logged_warning_the_master_shows(path, caplog):
+    """docs/deviations.md#o6: a lin_bandwidth above hpole_max / (1.0585 sample_period) (94.47
+    rad/s at 5 ms) is logged at initialisation with status fmi2Warning (1), one line per axis
+    naming the value asked and used; the master repeats it on the `cosim.fmu` logger. The
+    defaults at 1 ms (470 < 472.4) log nothing."""
+    with caplog.at_level("WARNING", logger="cosim.fmu"):
+        slow = open_fmu(path, "ctrl_5ms")
+        try:
+            slow.init({"sample_period": 0.005})
+            warned = [m for s, m in slow.messages if s == 1]
+        finally:
+            slow.close()
+    assert len(warned) == 2
+    assert "lin_bandwidth[1] = 470 rad/s capped at 94.47 rad/s" in warned[0]
+    assert "lin_bandwidth[2] = 470 rad/s capped at 94.47 rad/s" in warned[1]
+    shown = [r.getMessage() for r in caplog.records if r.name == "cosim.fmu"]
+    assert shown == [f"warning: {m}" for m in warned]
+    fast = open_fmu(path, "ctrl_1ms")
+    try:
+        fast.init()
+        assert [m for s, m in fast.messages if s >= 1] == []
+    finally:
+        fast.close()
+
+
 @pytest.mark.parametrize("params, name", [({"algorithm": 2}, "algorithm"),
                                           ({"td_h0": 1e-4}, "td_h0"),
                                           ({"L[3]": 1e8}, "L[3]"),

@@ -298,11 +298,12 @@ def test_fteso_beta_is_hurwitz_and_continuous_at_delta():
 def test_fteso_converges_and_its_accuracy_is_the_chatter_floor():
     """Theorem 1 / docs/deviations.md#o4: with |zeta| <= L the estimate of xi3 converges; sampled, its error
     is then set by the small-error linear zone (a linear observer of pole modulus
-    hpole_max / h, whose xi3 error for a ramp of slope L is 1.93 L / w_lin, 0.41 here) instead of
+    at most hpole_max / h, whose xi3 error for a ramp of slope L is 1.93 L / w_lin, 0.41 here) instead of
     the sign term's two-sample chatter (about 2.3 L h = 0.26 with an arbitrary bias)."""
     g = _gains()
     w_lin = (100.0 / g.e_lin) ** (1 / 3)
-    assert w_lin * POLE_MODULUS * 1e-3 == pytest.approx(0.5)
+    assert w_lin == pytest.approx(g.w_lin) == pytest.approx(DEFAULT.lin_bandwidth[0])
+    assert w_lin * POLE_MODULUS * 1e-3 <= 0.5
     last, err = _observe(g, e1=0.01)
     assert last < 0.4
     assert err < 1.1 * 1.93 * 100.0 / w_lin
@@ -520,3 +521,27 @@ def test_tiny_linear_zone_bandwidth_caps_the_zone_at_delta(w):
     assert g.e_lin == 2e-3
     assert FtesoAxisGains.design(100.0, 2e-3, 0.5, 1e-3, 0.5, 30.0).e_lin == 2e-3
     assert FtesoAxisGains.design(100.0, 2e-3, 0.5, 1e-3, 0.5, 0.0).e_lin == 0.0   # off
+
+
+def test_lin_bandwidth_above_the_cap_is_capped_and_named():
+    """fteso.py / docs/deviations.md#o6: the linear zone's bandwidth is min(lin_bandwidth,
+    hpole_max / (1.0585 h)). At h = 5 ms the cap is 0.5 / (1.0585 * 0.005) = 94.47 rad/s, so the
+    default roll/pitch 470 are capped (e_lin = L / w^3 = 100 / 94.47^3 = 1.186e-4) and the
+    warnings name the axis, the value asked and the value used; yaw's 80 is below the cap. At
+    the default 1 ms the cap is 472.4: the defaults are used as given, without a warning."""
+    slow = SampledController(FtadrcParams(sample_period=0.005))
+    cap = 0.5 / (1.0585 * 0.005)
+    for axis in (0, 1):
+        assert slow.gains[axis].w_lin == pytest.approx(cap, rel=1e-4)
+        assert slow.gains[axis].e_lin == pytest.approx(100.0 / cap ** 3, rel=1e-4)
+    assert slow.gains[2].w_lin == pytest.approx(80.0)
+    said = slow.p.warnings()
+    assert len(said) == 2
+    for axis, line in zip((1, 2), said):
+        assert line.startswith(f"lin_bandwidth[{axis}] = 470 rad/s capped at 94.47 rad/s = "
+                               "hpole_max / (1.0585 sample_period)")
+        assert "sample_period 0.005 s" in line and "\n" not in line
+    assert FtadrcParams(sample_period=0.005, algorithm=1).warnings() == []   # no FTESO in ADRC
+    assert DEFAULT.warnings() == []
+    assert SampledController(DEFAULT).gains[0].w_lin == pytest.approx(470.0)
+    assert 470.0 < 0.5 / (POLE_MODULUS * 1e-3) < 500.0      # the old default 500 was capped

@@ -34,7 +34,8 @@ Defaults and why (closed-loop figures: `tests/test_ftadrc_controller_loop.py`,
   stays on Levant's branch); it sets the uniform branch's linear bandwidth
   `(L/delta)^(1/3) = 37 rad/s`. `epsilon = 0.5` gives the flattest fixed-time curve (a 100 x
   larger initial error costs no extra time in xi1, +0.14 s in xi3).
-- `lin_bandwidth = (500, 500, 80)` rad/s (roll/pitch capped at hpole_max / (1.0585 h) = 472):
+- `lin_bandwidth = (470, 470, 80)` rad/s (roll/pitch just below hpole_max / (1.0585 h) = 472.4
+  at 1 kHz; above it the FMU caps it and logs a warning):
   the FTESO's small-error linear zone (`fteso` docstring, not in the paper). Without it the
   sampled Levant branch cycles around an arbitrary centre: in the full co-simulation that left a
   steady 0.5 deg pitch error in hover, a 0.3 deg / 0.7 Hz limit cycle with the eccentric mass

@@ -37,7 +37,8 @@ from fmus.ftadrc_controller.allocation import allocate
 from fmus.ftadrc_controller.feedback_linearization import (
     e_apply, e_inv_apply, euler_to_mrp, phi_bar, shadow_jacobian_apply)
 from fmus.ftadrc_controller.fteso import (FtesoAxisGains, chain_steps, chain_update,
-                                          injection, linear_eso_injection)
+                                          injection, lin_bandwidth_capped,
+                                          linear_eso_injection)
 from fmus.ftadrc_controller.hosm_law import hosm_mu
 from fmus.ftadrc_controller.adrc_baseline import nlsef_mu
 from fmus.ftadrc_controller.tracking_differentiator import td_step, td_target
@@ -87,7 +88,8 @@ class FtadrcParams:
     delta: float = 2e-3                # switching level on |xi1_hat - xi1| (MRP)
     epsilon: float = 0.5               # exponent offset of the uniform branch
     hpole_max: float = 0.5             # cap on h * (largest uniform-branch pole), O4
-    lin_bandwidth: tuple = (500.0, 500.0, 80.0)  # rad/s, FTESO small-error linear zone (<= cap)
+    lin_bandwidth: tuple = (470.0, 470.0, 80.0)  # rad/s, FTESO small-error linear zone: roll/pitch
+    #                                  just below the 1 kHz cap 0.5 / (1.0585 h) = 472.4 (O6)
     # -- both observers
     actuator_tau: float = 0.0          # s, actuator model on the observers' input (0: off)
     # -- tracking differentiator (Eq. 35, docs/deviations.md T1, E3)
@@ -132,6 +134,16 @@ class FtadrcParams:
                                       self.hpole_max)
             except ValueError as exc:
                 raise ValueError(f"L[{i + 1}] / delta: {exc}") from None
+
+    def warnings(self) -> list[str]:
+        """One line per parameter the controller accepts but does not use as given: a
+        `lin_bandwidth` above the sample period's cap (docs/deviations.md#o6), FTADRC only (the
+        ADRC baseline has no FTESO). The FMU logs them at initialisation."""
+        if self.algorithm != FTADRC:
+            return []
+        found = (lin_bandwidth_capped(i + 1, w, self.sample_period, self.hpole_max)
+                 for i, w in enumerate(self.lin_bandwidth))
+        return [m for m in found if m]
 
     @classmethod
     def field_names(cls) -> list[str]:

@@ -22,6 +22,8 @@ fmi2Discard with the message logged (see fmu_harness).
 import os
 import sys
 
+from pythonfmu.enums import Fmi2Status
+
 # Use the `fmus` bundled beside this file, not one the host or another FMU imported: a
 # Python host and all pythonfmu FMUs in a process share sys.modules (docs/layout.md#bundling).
 # The host's modules are put back afterwards; ours live on through the names bound here.
@@ -77,6 +79,8 @@ class FtadrcController(TableSlave):
 
     def setup_model(self):
         params = self.record(controller.FtadrcParams)       # ValueError: logged by the harness
+        for message in params.warnings():                     # accepted, but not as given
+            self.log(f"{self.modelName} '{self.instance_name}': {message}", Fmi2Status.warning)
         # the compiled step if there is one for this platform (bundled by `cosim build`; an
         # FMU never compiles, this package used in-process may, into the user cache)
         source = os.path.join(self.resources, KERNEL_SOURCE) if self.resources else kernel.SOURCE

@@ -37,7 +37,8 @@ and `xi1_hat_dot = xi2_hat - g1`, `xi2_hat_dot = xi3_hat + mu - g2`, `xi3_hat_do
   `e_lin = L / w^3` the injections are therefore replaced by their secants at `e_lin`
   (continuous there): a linear observer with the Levant polynomial's poles times `w`
   (`s^3 + 2 w s^2 + 2.12 w^2 s + 1.1 w^3`), `w` at most `hpole_max / (1.0585 h)` (472 rad/s at
-  1 kHz, `e_lin = 1e-6` for L = 100). The sampled observer then converges to the exact value
+  1 kHz, `e_lin = 1e-6` for L = 100; a `lin_bandwidth` above that is capped with a warning,
+  `lin_bandwidth_capped`). The sampled observer then converges to the exact value
   instead of cycling; its xi3 error for a disturbance ramping at the bound L is `1.93 L / w`.
   This is also the observer's largest small-signal bandwidth, which the loop must tolerate:
   the yaw channel, whose rotors' reaction torque acts as a lead (high-frequency gain about 11
@@ -97,7 +98,7 @@ class FtesoAxisGains:
                 "lower L or raise delta")
         # Levant's branch linearised below e_lin, where its secant gains make a linear observer
         # with poles of modulus 1.0585 w (at most hpole_max / h)
-        w_lin = min(lin_bandwidth, hpole_max / (POLE_MODULUS * h))
+        w_lin = min(lin_bandwidth, lin_bandwidth_cap(h, hpole_max))
         w3 = w_lin ** 3                  # 0.0 for a tiny w_lin: the zone is then capped at delta
         e_lin = (bound_l / w3 if w3 > 0.0 else math.inf) if w_lin > 0.0 else 0.0
         return cls(delta=delta, epsilon=epsilon,
@@ -119,6 +120,29 @@ class FtesoAxisGains:
     @property
     def w0(self) -> float:
         return self.u1 / LEVANT_LAMBDA[0]
+
+    @property
+    def w_lin(self) -> float:
+        """Bandwidth (rad/s) of the linear zone as designed: `(L / e_lin)^(1/3)`, 0 without one
+        (larger than asked only where `e_lin` was limited to `delta`)."""
+        return (self.a3 / LEVANT_LAMBDA[2] / self.e_lin) ** (1.0 / 3.0) if self.e_lin > 0 else 0.0
+
+
+def lin_bandwidth_cap(h: float, hpole_max: float = 0.5) -> float:
+    """Largest linear-zone bandwidth (rad/s) the sample period `h` allows:
+    `hpole_max / (1.0585 h)`, so that `h * (largest pole) <= hpole_max` (module doc)."""
+    return hpole_max / (POLE_MODULUS * h)
+
+
+def lin_bandwidth_capped(axis: int, asked: float, h: float, hpole_max: float) -> str | None:
+    """One line saying that `lin_bandwidth[axis]` = `asked` is above the cap and what is used
+    instead, or None if it is not (the FMU logs it as a warning, docs/deviations.md#o6)."""
+    cap = lin_bandwidth_cap(h, hpole_max)
+    if not asked > cap:
+        return None
+    return (f"lin_bandwidth[{axis}] = {asked:g} rad/s capped at {cap:.4g} rad/s = hpole_max / "
+            f"(1.0585 sample_period) with hpole_max {hpole_max:g}, sample_period {h:g} s: the cap "
+            "keeps the sampled observer stable")
 
 
 def injection(e: float, g: FtesoAxisGains) -> tuple[float, float, float, bool]:

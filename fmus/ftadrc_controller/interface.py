@@ -94,7 +94,8 @@ VARIABLES = (
             "", _P.hpole_max, min=1e-3, max=2.0),
     *vector("lin_bandwidth", 3, "parameter", "FTESO small-error linear zone: bandwidth of the "
             "linear observer Levant's branch becomes below e_lin = L / w^3 (capped at "
-            "hpole_max / (1.0585 sample_period))", "rad/s", _P.lin_bandwidth, min=0.0),
+            "hpole_max / (1.0585 sample_period), 472.4 rad/s at 1 ms, with a warning logged at "
+            "initialisation)", "rad/s", _P.lin_bandwidth, min=0.0),
     *scalar("actuator_tau", "parameter", "Time constant of an actuator model on the observers' "
             "input (0: off, the paper's structure)", "s", _P.actuator_tau, min=0.0),
     *vector("td_r", 3, "parameter", "Tracking differentiator acceleration bound r (Eq. 35)",
