@@ -14,6 +14,7 @@ a lock round trip per call. Errors are reported exactly as by `_call`.
 """
 from __future__ import annotations
 
+import logging
 import os
 import shutil
 import sys
@@ -53,6 +54,11 @@ def _route_log(component, instance_name, status, category, message) -> None:
 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_route_log)   # one ctypes callback, alive for the process
+# an FMU's warnings at initialisation (a parameter accepted but not used as given); without a
+# logging configuration Python prints them on stderr. Each once per process: a run checks its
+# scenario by initialising the FMUs before it runs them, a campaign worker runs many.
+_WARN = logging.getLogger("cosim.fmu")
+_WARNED: set[str] = set()
 
 
 class InstanceBase:
@@ -90,6 +96,10 @@ class InstanceBase:
         if any(status >= 3 for status, _ in self.messages[first:]):
             raise FmuError(f"{self.name}: rejected its parameters at t = {start_time:.6g} s: "
                            f"{self.problems_since(first)}", self.name, 3, start_time)
+        for status, message in self.messages[first:]:
+            if status == 1 and message not in _WARNED:      # fmi2Warning
+                _WARNED.add(message)
+                _WARN.warning("warning: %s", message)
 
 
 class FmuInstance(InstanceBase):
