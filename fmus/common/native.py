@@ -100,6 +100,16 @@ def load(source: Path, build_if_missing: bool = False,
     return lib
 
 
+def untyped(lib: ctypes.CDLL, name: str, restype=ctypes.c_int):
+    """A second handle on `lib.<name>` without `argtypes`, for a per-step call whose every
+    argument is already a ctypes object of the C type (or a Python int for a C int): ctypes
+    then passes them as they are, where `argtypes` would check and convert each one per call
+    (about 2 us of a 3 us call on the reference machine, bench/bench_floor.py)."""
+    f = lib[name]            # item access makes a new function object; `lib.<name>` keeps its
+    f.restype = restype      # argtypes for the other callers
+    return f
+
+
 def _find_or_build(source: Path, build_if_missing: bool) -> ctypes.CDLL | None:
     cc = compiler()
     candidates = [source.parent / library_name(source)]

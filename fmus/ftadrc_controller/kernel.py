@@ -84,7 +84,7 @@ class CompiledController:
         if lib.ftadrc_init(self._c, ctypes.byref(cp)):
             raise ValueError(f"ftadrc_init refused the parameters {params!r}")
         self._lib = lib
-        self._run = lib.ftadrc_run
+        self._run = native.untyped(lib, "ftadrc_run")   # (ctypes arrays, int): no conversion
         self._in = (ctypes.c_double * N_IN)()
         self._out = (ctypes.c_double * N_OUT)()
         self._state = _State()

@@ -58,7 +58,8 @@ class MotorKernel:
         self._state = (ctypes.c_double * N_STATE)()
         self._out = (ctypes.c_double * N_OUT)()
         self._h = ctypes.c_double()
-        self._call = lib.motor_step
+        # every argument is a ctypes object made here: no argtypes conversion per call
+        self._call = native.untyped(lib, "motor_step")
 
     def step(self, h: float, state: list, duty, wind_ned, rho, omega, effectiveness
              ) -> tuple[list, list]:

@@ -46,7 +46,11 @@ class RigidBodyKernel:
         self._x = (ctypes.c_double * 6)()
         self._out = (ctypes.c_double * N_OUT)()
         self._scratch = (ctypes.c_double * 6)()
-        self._call = lib.rigid_body_step
+        # ready-made ctypes arguments (h and the inputs flag set per call): no argtypes
+        # conversion per call
+        self._call = native.untyped(lib, "rigid_body_step")
+        self._h = ctypes.c_double()
+        self._has_inputs = ctypes.c_int()
 
     def step(self, h: float, x: tuple, held: tuple, inputs) -> tuple[int, list, list, list]:
         """`(status, new x, new held, out)`; on a status other than OK, the values the Python
@@ -60,7 +64,9 @@ class RigidBodyKernel:
             a[12:15] = tau_ext
         self._x[:] = x
         self._held[:] = held
-        status = self._call(self._p, h, self._in, inputs is not None, self._held, self._x,
+        self._h.value = h
+        self._has_inputs.value = inputs is not None
+        status = self._call(self._p, self._h, self._in, self._has_inputs, self._held, self._x,
                             self._out, self._scratch)
         if status == BAD_INPUTS:
             return status, self._scratch[0:4], [], []
