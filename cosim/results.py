@@ -56,7 +56,15 @@ class CsvRecorder:
 
     def write_row(self, time: float, values) -> None:
         """One row: `time`, then `values` (a sequence of floats in column order)."""
-        self._add(csv_line([time, *values]))
+        line = csv_line((time, *values))        # a tuple: orjson writes it as a list, faster
+        at = self._pos - self._base
+        end = at + len(line)
+        if end <= self.CHUNK:                   # the common case of _add, inlined (once a row)
+            self._map[at:end] = line
+            self._pos += len(line)
+            self.rows += 1
+        else:
+            self._add(line)
         self.last_time = time
 
     def _add(self, line: bytes) -> None:
