@@ -344,13 +344,20 @@ def run_case(resolved: Resolved, case_name: str, fmu_files: dict[str, Path], out
                                                       "event"):
                             by_name[inst_name].inst.set(scalar.split(".", 1)[1], v)
                         pending += 1
+                    for p in plan:                       # an event may have set an input
+                        p[-1][0] = None
                     next_event = events[pending].time if pending < len(events) else math.inf
-                for every, h, timed, put, gather, step, get, lo, hi, read_discrete in plan:
+                for every, h, timed, put, gather, step, get, lo, hi, read_discrete, sent in plan:
                     if every == 1 or k % every == 0:
                         for f, slot in timed:            # (none under Jacobi)
                             signals[slot] = f(t)
                         if put is not None:
-                            put(gather(inputs))
+                            # FMI 2.0 (fmi2SetReal): an FMU keeps an input's value until it
+                            # is set again, so inputs equal to those last sent are not sent
+                            new = gather(inputs)
+                            if new != sent[0] or _zero_sign_changed(new, sent[0]):
+                                put(new)
+                                sent[0] = new
                         step(t, h)
                         if get is not None:
                             signals[lo:hi] = get()
@@ -420,7 +427,16 @@ def _plan(w: _Wired, block: tuple[int, int], jacobi: bool = False) -> tuple:
         def read_discrete(signals: list) -> None:
             for slot, name in outs:
                 signals[slot] = float(inst.get(name))
-    return (w.every, w.step, tuple(w.ref_timed), put, gather, step, get, *block, read_discrete)
+    # last: the input values last sent ([None]: none yet), see run_case
+    return (w.every, w.step, tuple(w.ref_timed), put, gather, step, get, *block, read_discrete,
+            [None])
+
+
+def _zero_sign_changed(new: tuple, old: tuple) -> bool:
+    """For `new == old`: whether a zero changed sign (0.0 == -0.0, yet a model may tell them
+    apart, e.g. through atan2 or copysign), so the values must still be sent."""
+    return 0.0 in new and any(math.copysign(1.0, a) != math.copysign(1.0, b)
+                              for a, b in zip(new, old))
 
 
 def _input_values(w: _Wired, signals: list, t: float) -> dict:
