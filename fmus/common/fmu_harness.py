@@ -300,6 +300,22 @@ class TableSlave(Fmi2Slave):
                 self.values[i] = math.nan
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        # The common case in one test, the same checks as `_checked_step` in short: `ready`
+        # (never True with a setup_error, see exit_initialization_mode), a positive step, and
+        # the inputs cleared by _input_problem's sum test. Anything else, or a sum beyond it,
+        # takes `_checked_step`, which decides and words it as before.
+        gather = self._gather_inputs
+        if self.ready and step_size > 0.0 and (
+                gather is None or sum(map(abs, gather(self.values))) <= self._least_limit):
+            try:
+                self.advance(current_time, step_size)
+            except (ValueError, ArithmeticError) as exc:
+                self.fail(f"at t = {current_time:.6g} s: {exc}")
+                return False
+            return True
+        return self._checked_step(current_time, step_size)
+
+    def _checked_step(self, current_time: float, step_size: float) -> bool:
         if self.setup_error:
             self.log(self.setup_error, Fmi2Status.error)
             return False
@@ -323,9 +339,13 @@ class TableSlave(Fmi2Slave):
 
 
 def _gatherer(indices: Sequence[int]):
-    """A function `values -> tuple of values[i] for i in indices` (None for no indices)."""
+    """A function `values -> sequence of values[i] for i in indices` (None for no indices): a
+    slice where they are one ascending run (as every table here has its inputs first)."""
     if not indices:
         return None
+    a = indices[0]
+    if len(indices) > 1 and list(indices) == list(range(a, a + len(indices))):
+        return itemgetter(slice(a, a + len(indices)))
     if len(indices) == 1:
         i = indices[0]
         return lambda values: (values[i],)
