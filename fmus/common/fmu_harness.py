@@ -90,6 +90,22 @@ class TableSlave(Fmi2Slave):
         self.ready = False   # set once setup_model has succeeded
         for i, v in enumerate(table):
             self._register(i, v)
+        self._offer_values()
+
+    def _offer_values(self) -> None:
+        """Let the FMU's loader (cosim/fmu_loader.c, "values in C") serve fmi2GetReal and
+        fmi2SetReal of Real variables from `values` directly, if this class reads and writes
+        them as TableSlave does: a byte per value reference (1 a Real, 2 one that may be set),
+        and this slave added to the list the loader sets while it instantiates (absent in any
+        other host, and in process)."""
+        self._fast_flags = bytes((1 if i in self._real_refs else 0)
+                                 | (2 if i in self._real_settable else 0)
+                                 for i in range(len(self.table)))
+        offers = getattr(sys, "_cosim_fast_slaves", None)
+        cls = type(self)
+        if (isinstance(offers, list) and cls.get_real is TableSlave.get_real
+                and cls.set_real is TableSlave.set_real):
+            offers.append(self)
 
     # -- registration -------------------------------------------------------------------------
     def _register(self, i: int, v: Variable) -> None:

@@ -29,7 +29,7 @@ from typing import Any, Callable
 FORMAT = 1
 # attributes of a slave that belong to its FMI session, not to its state
 SESSION = frozenset({"vars", "instance_name", "resources", "visible", "log_queue", "guid",
-                     "_accessors", "_last_get", "_last_set", "_gather_inputs"})
+                     "_accessors", "_last_get", "_last_set", "_gather_inputs", "_fast_flags"})
 _ATOMS = (type(None), bool, int, float, complex, str, bytes)
 _CTYPES = (ctypes._SimpleCData, ctypes.Array, ctypes._Pointer, ctypes._CFuncPtr, ctypes.CDLL)
 
