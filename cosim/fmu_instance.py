@@ -20,6 +20,7 @@ import sys
 from ctypes import (CDLL, POINTER, PyDLL, byref, c_double, c_int, c_size_t, c_uint,
                     c_void_p)
 from pathlib import Path
+from struct import Struct
 from typing import Callable, Sequence
 
 from fmpy import extract, read_model_description
@@ -185,7 +186,7 @@ class FmuInstance(InstanceBase):
     def bind(self, in_refs: Sequence[int], out_refs: Sequence[int]
              ) -> tuple[Callable | None, Callable, Callable | None]:
         """`(put, step, get)` for a master loop: `put(values)` sets the Reals `in_refs` (in that
-        order), `step(t, h)` is `do_step`, `get()` returns the Reals `out_refs` as a list.
+        order), `step(t, h)` is `do_step`, `get()` returns the Reals `out_refs` as a tuple.
         `put` / `get` are None for no references. Arrays are allocated here, once."""
         # Untyped ctypes functions called with ready-made ctypes arguments: no `argtypes`
         # conversion per call (which costs more than the C call itself).
@@ -205,13 +206,16 @@ class FmuInstance(InstanceBase):
             self.time = t + h
 
         put = get = None
+        # values in and out of the ctypes arrays through struct (native doubles, the same
+        # bits), which costs less per call than ctypes' item-by-item slice conversion
         if in_refs:
             n_in = c_size_t(len(in_refs))
             in_vr, in_val = (c_uint * len(in_refs))(*in_refs), (c_double * len(in_refs))()
             set_real = raw.set_real_untyped
+            pack_into = Struct(f"{len(in_refs)}d").pack_into
 
             def put(values) -> None:
-                in_val[:] = values
+                pack_into(in_val, 0, *values)
                 first = len(messages)
                 status = set_real(comp, in_vr, n_in, in_val)
                 if status > 1:
@@ -220,13 +224,14 @@ class FmuInstance(InstanceBase):
             n_out = c_size_t(len(out_refs))
             out_vr, out_val = (c_uint * len(out_refs))(*out_refs), (c_double * len(out_refs))()
             get_real = raw.get_real_untyped
+            unpack_from = Struct(f"{len(out_refs)}d").unpack_from
 
-            def get() -> list[float]:
+            def get() -> tuple[float, ...]:
                 first = len(messages)
                 status = get_real(comp, out_vr, n_out, out_val)
                 if status > 1:
                     check(status, "fmi2GetReal", first)
-                return out_val[:]
+                return unpack_from(out_val)
         return put, step, get
 
     # -- life cycle ---------------------------------------------------------------------------
