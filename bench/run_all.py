@@ -17,7 +17,9 @@ of several runs is shown. Sections:
    include loading and initialising the FMUs; "loop" times are the stepping loop alone (from the first step to the last row written).
    Then the same with rows recorded every 10 ms (`bench/paper_simulation_record_10ms.toml`),
    to show what formatting 57 floats per 1 ms row costs. 1b: the compiled steps against the
-   Python models (COSIM_NATIVE=0), both paths, interleaved run by run.
+   Python models (COSIM_NATIVE=0), both paths, interleaved run by run. 1c: the FMU loader's
+   fmi2GetReal / fmi2SetReal in C against pythonfmu's own (COSIM_FMU_FAST=0), FMI path. 1d: the
+   floor, the same call pattern on FMUs whose step does nothing (bench/bench_floor.py).
 2. Where a step's time goes (one instrumented 10 s run per path): microseconds per 1 ms tick in
    each FMU's fmi2SetReal / fmi2DoStep / fmi2GetReal as the master calls them, the CSV row,
    and the rest of the loop. The timers add about 0.1 us per call.
@@ -125,6 +127,39 @@ def bench_compiled_ab(fmu_dir: Path, stop: float, reps: int) -> dict:
     return {f"{'compiled' if k[0] == '1' else 'python'} {k[1]}":
             {key: min(r[key] for r in rs) for key in ("loop", "cpu")} | {"stop": stop}
             for k, rs in runs.items()}
+
+
+def bench_fast_values_ab(fmu_dir: Path, stop: float, reps: int) -> dict:
+    """The loader's values in C (cosim/fmu_loader.c) against pythonfmu's own fmi2GetReal /
+    fmi2SetReal (COSIM_FMU_FAST=0, read by the loader when each FMU is instantiated), FMI path,
+    interleaved run by run: best loop wall and CPU time of each."""
+    resolved, files = prepared(fmu_dir)
+    runs: dict = defaultdict(list)
+    saved = os.environ.get("COSIM_FMU_FAST")
+    try:
+        with tempfile.TemporaryDirectory(prefix="bench_fast_") as tmp:
+            for r in range(reps):
+                for fast in ("1", "0"):
+                    os.environ["COSIM_FMU_FAST"] = fast
+                    runs[fast].append(timed_case(resolved, files, Path(tmp) / f"{fast}{r}", stop))
+    finally:
+        if saved is None:
+            os.environ.pop("COSIM_FMU_FAST", None)
+        else:
+            os.environ["COSIM_FMU_FAST"] = saved
+    return {("values in C" if k == "1" else "pythonfmu get/set"):
+            {key: min(r[key] for r in rs) for key in ("loop", "cpu")} | {"stop": stop}
+            for k, rs in runs.items()}
+
+
+def bench_floor_lines(fmu_dir: Path, quick: bool) -> list[str]:
+    """bench/bench_floor.py: the same call pattern on no-op FMUs; its output lines."""
+    run = subprocess.run([sys.executable, str(BENCH / "bench_floor.py"), "--fmu-dir",
+                          str(fmu_dir), "--ticks", "2000" if quick else "5000", "--reps",
+                          "3" if quick else "5"], capture_output=True, text=True, cwd=str(ROOT))
+    if run.returncode != 0:
+        return [f"bench_floor.py failed: {run.stderr.strip().splitlines()[-1:]}"]
+    return run.stdout.rstrip().splitlines()
 
 
 # -- 2. attribution ----------------------------------------------------------------------------
@@ -316,7 +351,8 @@ def bench_c_controller(stop: float, fmu_dir: Path) -> list[str]:
     return run.stdout.rstrip().splitlines()
 
 
-def report(rtf, attribution, fmu_rows, memory, rtf_10ms=None, c_lines=None, ab=None) -> str:
+def report(rtf, attribution, fmu_rows, memory, rtf_10ms=None, c_lines=None, ab=None,
+           fast_ab=None, floor=None) -> str:
     lines = []
     add = lines.append
     if rtf:
@@ -366,6 +402,21 @@ def report(rtf, attribution, fmu_rows, memory, rtf_10ms=None, c_lines=None, ab=N
             path, steps = key.split()[1], key.split()[0]
             add(f"| {path} | {steps} | {r['stop'] / r['loop']:.2f} | "
                 f"{r['loop'] / r['stop'] * 1e3:.1f} | {r['cpu']:.2f} |")
+        add("")
+    if fast_ab:
+        add("## 1c. fmi2GetReal / fmi2SetReal: the loader's values in C vs pythonfmu's own "
+            "(COSIM_FMU_FAST=0), FMI path, interleaved, best of each")
+        add("")
+        add("| get / set | real-time factor (loop) | us per tick (wall) | loop CPU, s |")
+        add("|---|---|---|---|")
+        for key, r in fast_ab.items():
+            add(f"| {key} | {r['stop'] / r['loop']:.2f} | {r['loop'] / r['stop'] * 1e3:.1f} | "
+                f"{r['cpu']:.2f} |")
+        add("")
+    if floor:
+        add("## 1d. The floor: the same call pattern on no-op FMUs (bench/bench_floor.py)")
+        add("")
+        lines.extend(line for line in floor if not line.startswith("# "))
         add("")
     if attribution:
         add("## 2. Microseconds per 1 ms tick, by call (instrumented 10 s runs)")
@@ -453,6 +504,10 @@ def main(argv=None) -> None:
     rtf_10ms = bench_rtf(fmu_dir, stop, max(1, reps - 1), RECORD_10MS)
     print("[1b/4] compiled steps vs Python ...", file=sys.stderr)
     ab = bench_compiled_ab(fmu_dir, stop, max(1, reps - 2))
+    print("[1c/4] values in C vs pythonfmu's get/set ...", file=sys.stderr)
+    fast_ab = bench_fast_values_ab(fmu_dir, stop, max(1, reps - 2))
+    print("[1d/4] floor (no-op FMUs) ...", file=sys.stderr)
+    floor = bench_floor_lines(fmu_dir, args.quick)
     print("[2/4] attribution ...", file=sys.stderr)
     attribution = bench_attribution(fmu_dir, 10.0)
     fmu_rows = []
@@ -471,9 +526,11 @@ def main(argv=None) -> None:
     import platform
     print(f"# Benchmarks ({platform.python_version()}, {os.cpu_count()} CPUs, "
           f"{time.perf_counter() - started:.0f} s)\n")
-    print(report(rtf, attribution, fmu_rows, memory, rtf_10ms, c_lines, ab))
+    print(f"load average at the end: {os.getloadavg()[0]:.1f}\n")
+    print(report(rtf, attribution, fmu_rows, memory, rtf_10ms, c_lines, ab, fast_ab, floor))
     if args.json:
-        data = {"rtf": rtf, "rtf_record_10ms": rtf_10ms, "compiled_vs_python": ab, "attribution": {k: {" ".join(kk): vv for kk, vv in v.items()}
+        data = {"rtf": rtf, "rtf_record_10ms": rtf_10ms, "compiled_vs_python": ab,
+                "values_in_c_vs_pythonfmu": fast_ab, "floor": floor, "attribution": {k: {" ".join(kk): vv for kk, vv in v.items()}
                                             for k, v in attribution.items()},
                 "fmus": fmu_rows, "memory": memory}
         Path(args.json).write_text(json.dumps(data, indent=1) + "\n")
