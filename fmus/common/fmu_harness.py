@@ -90,6 +90,22 @@ class TableSlave(Fmi2Slave):
         self.ready = False   # set once setup_model has succeeded
         for i, v in enumerate(table):
             self._register(i, v)
+        self._offer_values()
+
+    def _offer_values(self) -> None:
+        """Let the FMU's loader (cosim/fmu_loader.c, "values in C") serve fmi2GetReal and
+        fmi2SetReal of Real variables from `values` directly, if this class reads and writes
+        them as TableSlave does: a byte per value reference (1 a Real, 2 one that may be set),
+        and this slave added to the list the loader sets while it instantiates (absent in any
+        other host, and in process)."""
+        self._fast_flags = bytes((1 if i in self._real_refs else 0)
+                                 | (2 if i in self._real_settable else 0)
+                                 for i in range(len(self.table)))
+        offers = getattr(sys, "_cosim_fast_slaves", None)
+        cls = type(self)
+        if (isinstance(offers, list) and cls.get_real is TableSlave.get_real
+                and cls.set_real is TableSlave.set_real):
+            offers.append(self)
 
     # -- registration -------------------------------------------------------------------------
     def _register(self, i: int, v: Variable) -> None:
@@ -300,6 +316,22 @@ class TableSlave(Fmi2Slave):
                 self.values[i] = math.nan
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        # The common case in one test, the same checks as `_checked_step` in short: `ready`
+        # (never True with a setup_error, see exit_initialization_mode), a positive step, and
+        # the inputs cleared by _input_problem's sum test. Anything else, or a sum beyond it,
+        # takes `_checked_step`, which decides and words it as before.
+        gather = self._gather_inputs
+        if self.ready and step_size > 0.0 and (
+                gather is None or sum(map(abs, gather(self.values))) <= self._least_limit):
+            try:
+                self.advance(current_time, step_size)
+            except (ValueError, ArithmeticError) as exc:
+                self.fail(f"at t = {current_time:.6g} s: {exc}")
+                return False
+            return True
+        return self._checked_step(current_time, step_size)
+
+    def _checked_step(self, current_time: float, step_size: float) -> bool:
         if self.setup_error:
             self.log(self.setup_error, Fmi2Status.error)
             return False
@@ -323,9 +355,13 @@ class TableSlave(Fmi2Slave):
 
 
 def _gatherer(indices: Sequence[int]):
-    """A function `values -> tuple of values[i] for i in indices` (None for no indices)."""
+    """A function `values -> sequence of values[i] for i in indices` (None for no indices): a
+    slice where they are one ascending run (as every table here has its inputs first)."""
     if not indices:
         return None
+    a = indices[0]
+    if len(indices) > 1 and list(indices) == list(range(a, a + len(indices))):
+        return itemgetter(slice(a, a + len(indices)))
     if len(indices) == 1:
         i = indices[0]
         return lambda values: (values[i],)
