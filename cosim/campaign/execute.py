@@ -215,9 +215,10 @@ def connect(c: runset.Campaign):
     import dask
     n = c.workers or os.cpu_count() or 1
     dask.config.set({"distributed.worker.profile.enabled": False})   # see _stop_profiler
-    # processes, one thread each: pythonfmu FMUs of one process share one interpreter
+    # processes, one thread each: pythonfmu FMUs of one process share one interpreter; the
+    # scheduler's HTTP server on a free port (":0"), so that two clusters do not collide
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=":0", silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
 

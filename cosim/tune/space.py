@@ -127,7 +127,7 @@ def build_space(scenario, case_name: str, start_values: dict, params: list[str] 
         dims.append(Dimension(t, t.low, _round(high)))
         v = start_values[t.name]
         start[t.label] = float(v[t.elements[0] - 1] if t.elements else v)
-    fixed_names = {"algorithm", *(t.name for t in _select(algorithm, params))}
+    fixed_names = sorted({"algorithm", *(t.name for t in _select(algorithm, params))})
     fixed = {n: (list(start_values[n]) if isinstance(start_values[n], (list, tuple))
                  else start_values[n]) for n in fixed_names}
     return algorithm, SearchSpace(instance, dims, start, fixed)

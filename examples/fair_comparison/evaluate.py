@@ -4,7 +4,8 @@ and its 95 % bootstrap interval over held-out seeds (10001-10020: never used in 
 
     python examples/fair_comparison/evaluate.py [--seeds 10001-10020] [--workers 2] [--direct]
 
-320 runs of 30 s; about 15 minutes on two cores with --direct. Each condition is a campaign
+340 runs of 30 s (with issue 12's tuned ADRC as a fifth case at 1 ms, ideal sensors); about
+20 minutes on two cores with --direct. Each condition is a campaign
 folder under --out (`cosim report` reads it); the table goes to --out/table.md and the figures
 to --out/summary.json.
 
@@ -36,20 +37,38 @@ METRICS = {"roll_wind": "rms_roll_hold_err_deg_after", "pitch_wind": "rms_pitch_
 ADRC_TUNED = SCENARIO_DIR / "tuned" / "adrc_tuned.toml"
 
 
-def scenario_for(period: float, folder: Path) -> str:
-    """paper_simulation at this sample period; at 5 ms the tuned ADRC's omega_o limited."""
-    if period == 0.001:
-        return "paper_simulation"
+# the tuned ADRC that issue 12 measured (grid and pattern search on wind seeds 1-5, stable in
+# eccentric_mass): omega_o (470, 470, 80), kp = 1 / h1^2 = 100, kd = 2 c / h1 = 20
+ISSUE_ADRC = {"ftadrc_controller.algorithm": 1, "ftadrc_controller.adrc_omega_o": [470.0, 470.0, 80.0],
+              "ftadrc_controller.adrc_h1": [0.1, 0.1, 0.1], "ftadrc_controller.adrc_c": [1.0, 1.0, 1.0]}
+
+
+def _toml_table(values: dict) -> str:
+    return "{ " + ", ".join(f'"{k}" = {v!r}' for k, v in values.items()) + " }"
+
+
+def scenario_for(period: float, reference_case: bool, folder: Path) -> tuple[str, list[str]]:
+    """paper_simulation at this sample period (the tuned ADRC's omega_o limited to what the FMU
+    allows there), with the issue's tuned ADRC as a case `adrc_issue` if asked."""
     limit = 0.5 / period
     omega = read_parameters(ADRC_TUNED)["ftadrc_controller.adrc_omega_o"]
-    clipped = [min(w, limit) for w in omega]
-    path = folder / f"paper_simulation_{int(period * 1000)}ms.toml"
-    path.write_text(
-        'base = "paper_simulation"\n'
-        f'name = "paper_simulation_{int(period * 1000)}ms"\n'
-        f'[fmus.ftadrc_controller]\nparameters = {{ sample_period = {period!r} }}\n'
-        f'[cases.adrc_tuned.parameters]\n"ftadrc_controller.adrc_omega_o" = {clipped!r}\n')
-    return str(path)
+    tag = f"{period * 1000:g}ms" + ("_ref" if reference_case else "")
+    text = [f'base = "paper_simulation"', f'name = "paper_simulation_{tag}"',
+            f'[fmus.ftadrc_controller]\nparameters = {{ sample_period = {period!r} }}']
+    if any(w > limit for w in omega):
+        clipped = {"ftadrc_controller.adrc_omega_o": [min(w, limit) for w in omega]}
+        text.append(f"[cases.adrc_tuned]\nparameters = {_toml_table(clipped)}")
+    cases = list(CASES)
+    if reference_case:
+        ref = dict(ISSUE_ADRC)
+        ref["ftadrc_controller.adrc_omega_o"] = [min(w, limit) for w in ref[
+            "ftadrc_controller.adrc_omega_o"]]
+        text.append(f'[cases.adrc_issue]\ndescription = "issue 12\'s tuned ADRC"\n'
+                    f"parameters = {_toml_table(ref)}")
+        cases.append("adrc_issue")
+    path = folder / f"paper_simulation_{tag}.toml"
+    path.write_text("\n".join(text) + "\n")
+    return str(path), cases
 
 
 def cell(x) -> str:
@@ -73,13 +92,14 @@ def main() -> int:
             for ntag, noise in (("ideal", {}), ("noise", NOISE)):
                 tag = f"{ptag}_{ntag}"
                 folder = args.out / tag
-                c = runset.Campaign(scenario=scenario_for(period, args.out), cases=CASES,
+                scenario, cases = scenario_for(period, tag == "1ms_ideal", args.out)
+                c = runset.Campaign(scenario=scenario, cases=cases,
                                     seeds=seeds, overrides=dict(noise), record="summary",
                                     direct=args.direct, out=folder)
                 counts = run_campaign(c, None, log=print, stream=sys.stderr, client=client)
                 print(f"{tag}: {counts['completed']} completed, {counts['failed']} failed")
                 table = read_manifest(folder)
-                by_case = {k: [r for r in table.rows if r["case"] == k] for k in CASES}
+                by_case = {k: [r for r in table.rows if r["case"] == k] for k in cases}
                 summary[tag] = {}
                 lines += [f"\n### {ptag.replace('ms', ' ms')}, "
                           f"{'sensor noise' if noise else 'ideal sensors'}\n",
@@ -95,7 +115,8 @@ def main() -> int:
                         cells.append(cell(x))
                     lines.append(f"| {k} (n = {len(rows)}) | " + " | ".join(cells) + " |")
                 pairs = [p for p in paired_differences(table)
-                         if {p.first, p.second} == {"ftadrc_tuned", "adrc_tuned"}
+                         if {p.first, p.second} in ({"ftadrc_tuned", "adrc_tuned"},
+                                                    {"adrc_tuned", "adrc_issue"})
                          and p.metric in METRICS.values()]
                 for p in pairs:
                     s = p.summary
