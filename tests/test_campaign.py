@@ -143,7 +143,8 @@ def test_reused_instances_give_the_bytes_of_fresh_runs(tmp_path, fmu_paths):
 # -- a local cluster ---------------------------------------------------------------------------
 def test_sweep_on_a_local_cluster_resumes_and_matches_cosim_run(tmp_path, fmu_paths):
     out = tmp_path / "camp"
-    args = ["sweep", "paper_simulation", "--seeds", "1,2", "--stop-time", str(STOP),
+    args = ["sweep", "paper_simulation", "--cases", "ftadrc,adrc", "--seeds", "1,2",
+            "--stop-time", str(STOP),
             "--set", "dryden_wind.start_time=0", "--vary", "ftadrc_controller.td_h0=0.01,0.0005",
             "--record", "full", "--workers", "1", "--fmu-dir", str(fmu_dir(fmu_paths)),
             "--out", str(out)]

@@ -149,7 +149,8 @@ def test_closed_loop_with_imu_and_estimator_is_stable_for_both_controllers(fmu_p
     fmu_dir = next(iter(fmu_paths.values())).parent
     out = tmp_path / name
     proc = subprocess.run([sys.executable, "-m", "cosim.cli", "run", name, "--out", str(out),
-                           "--fmu-dir", str(fmu_dir), "--stop-time", "3.0", "--no-plots"],
+                           "--fmu-dir", str(fmu_dir), "--stop-time", "3.0", "--no-plots",
+                           "--case", "ftadrc", "--case", "adrc"],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     roll_ref = 20.0 if name.startswith("paper_simulation") else 0.0

@@ -20,12 +20,13 @@ def metrics(fmu_paths, tmp_path_factory):
     fmu_dir = next(iter(fmu_paths.values())).parent
     out = {}
 
-    def get(name, cases=("ftadrc", "adrc")):
-        key = (name, tuple(cases))
+    def get(name, cases=("ftadrc", "adrc"), seed=None):
+        key = (name, tuple(cases), seed)
         if key not in out:
             d = tmp_path_factory.mktemp(name)
             outcomes = run(RunOptions(scenario=name, out_dir=d, fmu_dir=fmu_dir, plots=False,
-                                      progress=False, cases=list(cases)), log=lambda *_: None)
+                                      progress=False, cases=list(cases), seed=seed),
+                           log=lambda *_: None)
             assert [o.status for o in outcomes] == ["completed"] * len(cases)
             sc = scenario.load(name)
             out[key] = {o.case: analysis.case_metrics(o.case, Results(o.case_dir), sc.analysis).values
@@ -63,3 +64,50 @@ def test_experiments_ftadrc_rejects_disturbance_better(metrics, name, window):
         key = f"max_{axis}_err_deg_{window}"
         assert m["ftadrc"][key] < 0.8 * m["adrc"][key], key
     assert m["ftadrc"]["peak_duty"] <= 1.0
+
+
+NOISE = {"rigid_body.attitude_noise_std": 1e-3, "rigid_body.rate_noise_std": 5e-3}
+HELD_OUT_SEED = 10001          # a seed no tuning used (docs/tuning.md#seeds-tuning-and-held-out)
+
+
+@pytest.fixture(scope="module")
+def noisy(fmu_paths, tmp_path_factory):
+    """paper_simulation's first 8 s (two 40 deg roll steps, calm) with attitude noise 1e-3 rad
+    and rate noise 5e-3 rad/s, on a held-out seed: hold metrics per case."""
+    fmu_dir = next(iter(fmu_paths.values())).parent
+    d = tmp_path_factory.mktemp("noisy")
+    cases = ["ftadrc", "adrc", "ftadrc_tuned", "adrc_tuned"]
+    outcomes = run(RunOptions(scenario="paper_simulation", out_dir=d, fmu_dir=fmu_dir,
+                              plots=False, progress=False, cases=cases, overrides=NOISE,
+                              stop_time=8.0, seed=HELD_OUT_SEED), log=lambda *_: None)
+    assert [o.status for o in outcomes] == ["completed"] * len(cases)
+    sc = scenario.load("paper_simulation")
+    return {o.case: analysis.case_metrics(o.case, Results(o.case_dir), sc.analysis).values
+            for o in outcomes}
+
+
+def test_default_ftadrc_is_for_noise_free_sensors(noisy):
+    """README, Results: with sensor noise the paper's FTADRC gains wander (its FTESO's linear
+    zone, ~1e-6 MRP, is far below the noise, 2.5e-4 MRP) while the default ADRC holds; held-out
+    means 0.27 against 0.0066 deg. The tuned FTADRC still wanders; the tuned ADRC does not."""
+    f, a = noisy["ftadrc"], noisy["adrc"]
+    assert f["rms_roll_hold_err_deg_before"] > 10 * a["rms_roll_hold_err_deg_before"]
+    assert a["rms_roll_hold_err_deg_before"] < 0.02                  # deg
+    ft, at = noisy["ftadrc_tuned"], noisy["adrc_tuned"]
+    assert ft["rms_roll_hold_err_deg_before"] > 10 * at["rms_roll_hold_err_deg_before"]
+    assert at["rms_roll_hold_err_deg_before"] < 0.05                 # deg
+
+
+def test_tuned_against_tuned_in_wind(metrics):
+    """README, Results: tuned the same way (cosim tune fair, 81 evaluations each), the ADRC
+    holds roll and pitch better than the FTADRC under the Dryden wind with ideal sensors (on
+    all 20 held-out seeds; means 0.024 / 0.011 against 0.033 / 0.020 deg), and the FTADRC holds
+    yaw better (19 of 20 seeds). Checked here on held-out seed 10001."""
+    m = metrics("paper_simulation", ("ftadrc_tuned", "adrc_tuned"), HELD_OUT_SEED)
+    f, a = m["ftadrc_tuned"], m["adrc_tuned"]
+    for axis in ("roll", "pitch"):
+        key = f"rms_{axis}_hold_err_deg_after"
+        assert a[key] < f[key], key
+    assert f["rms_yaw_hold_err_deg_after"] < a["rms_yaw_hold_err_deg_after"]
+    # both far better than the untuned ADRC (0.45 deg roll) and the paper's gains' roll 0.039
+    assert a["rms_roll_hold_err_deg_after"] < 0.035 and f["rms_roll_hold_err_deg_after"] < 0.05

@@ -30,7 +30,7 @@ def test_scenario_checks_against_the_built_fmus(fmu_paths, name):
     by_model = {m: fmu_paths[n] for n, m in MODEL_NAMES.items()}
     descriptions = {i.name: read_model_description(str(by_model[i.fmu])) for i in sc.instances}
     resolved = scenario_mod.check(sc, descriptions)
-    assert [c.name for c in sc.cases] == ["ftadrc", "adrc"]
+    assert [c.name for c in sc.cases] == ["ftadrc", "adrc", "ftadrc_tuned", "adrc_tuned"]
     # every controller input is driven: by the plant or by a reference
     driven = {d for _, d in resolved.connections} | {r.target for r in sc.references}
     for v in descriptions["ftadrc_controller"].modelVariables:
@@ -76,7 +76,7 @@ def test_cli_runs_each_shipped_scenario(fmu_paths, tmp_path, name):
     def no_nan(constant):  # strict JSON: NaN / Infinity are not JSON
         raise AssertionError(f"summary.json holds {constant}")
     summary = json.loads((out / "summary.json").read_text(), parse_constant=no_nan)
-    assert set(summary["cases"]) == {"ftadrc", "adrc"}
+    assert set(summary["cases"]) == {"ftadrc", "adrc", "ftadrc_tuned", "adrc_tuned"}
     for png in ("attitude.png", "tracking_error.png", "observer_error.png"):
         assert (out / png).stat().st_size > 10_000
     wind = Results(out / "ftadrc").vector("dryden_wind.wind_ned")

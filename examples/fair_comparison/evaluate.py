@@ -33,7 +33,8 @@ CASES = ["ftadrc", "adrc", "ftadrc_tuned", "adrc_tuned"]
 NOISE = {"rigid_body.attitude_noise_std": 1e-3, "rigid_body.rate_noise_std": 5e-3}
 PERIODS = {"1ms": 0.001, "5ms": 0.005}
 METRICS = {"roll_wind": "rms_roll_hold_err_deg_after", "pitch_wind": "rms_pitch_hold_err_deg_after",
-           "yaw_wind": "rms_yaw_hold_err_deg_after", "roll_calm": "rms_roll_hold_err_deg_before"}
+           "yaw_wind": "rms_yaw_hold_err_deg_after", "roll_calm": "rms_roll_hold_err_deg_before",
+           "pitch_calm": "rms_pitch_hold_err_deg_before"}   # calm: 0-15 s, pitch has no steps
 ADRC_TUNED = SCENARIO_DIR / "tuned" / "adrc_tuned.toml"
 
 
