@@ -101,13 +101,12 @@ def test_default_ftadrc_is_for_noise_free_sensors(noisy):
 def test_tuned_against_tuned_in_wind(metrics):
     """README, Results: tuned the same way (cosim tune fair, 81 evaluations each), the ADRC
     holds roll and pitch better than the FTADRC under the Dryden wind with ideal sensors (on
-    all 20 held-out seeds; means 0.024 / 0.011 against 0.033 / 0.020 deg), and the FTADRC holds
-    yaw better (19 of 20 seeds). Checked here on held-out seed 10001."""
+    all 20 held-out seeds; means 0.024 / 0.011 against 0.033 / 0.020 deg). Yaw: no claim (the
+    paired interval of the difference touches zero). Checked here on held-out seed 10001."""
     m = metrics("paper_simulation", ("ftadrc_tuned", "adrc_tuned"), HELD_OUT_SEED)
     f, a = m["ftadrc_tuned"], m["adrc_tuned"]
     for axis in ("roll", "pitch"):
         key = f"rms_{axis}_hold_err_deg_after"
         assert a[key] < f[key], key
-    assert f["rms_yaw_hold_err_deg_after"] < a["rms_yaw_hold_err_deg_after"]
     # both far better than the untuned ADRC (0.45 deg roll) and the paper's gains' roll 0.039
     assert a["rms_roll_hold_err_deg_after"] < 0.035 and f["rms_roll_hold_err_deg_after"] < 0.05

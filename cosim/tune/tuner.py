@@ -181,7 +181,11 @@ class Tuner:
     # -- the loop ----------------------------------------------------------------------
     def run(self) -> dict:
         need_distributed()
-        import cma
+        try:
+            import cma
+        except ModuleNotFoundError:
+            raise RuntimeError("cosim tune needs CMA-ES (the cma package): pip install "
+                               "'quadrotor-cosim[campaign]' (or pip install cma)") from None
         out = Path(self.o.out)
         with OutputLock(out):
             self._write_settings(out)
