@@ -89,13 +89,13 @@ def noisy(fmu_paths, tmp_path_factory):
 def test_default_ftadrc_is_for_noise_free_sensors(noisy):
     """README, Results: with sensor noise the paper's FTADRC gains wander (its FTESO's linear
     zone, ~1e-6 MRP, is far below the noise, 2.5e-4 MRP) while the default ADRC holds; held-out
-    means 0.27 against 0.0066 deg. The tuned FTADRC still wanders; the tuned ADRC does not."""
-    f, a = noisy["ftadrc"], noisy["adrc"]
-    assert f["rms_roll_hold_err_deg_before"] > 10 * a["rms_roll_hold_err_deg_before"]
-    assert a["rms_roll_hold_err_deg_before"] < 0.02                  # deg
-    ft, at = noisy["ftadrc_tuned"], noisy["adrc_tuned"]
-    assert ft["rms_roll_hold_err_deg_before"] > 10 * at["rms_roll_hold_err_deg_before"]
-    assert at["rms_roll_hold_err_deg_before"] < 0.05                 # deg
+    means in calm pitch (no reference steps there) 0.28 against 0.005 deg. The tuned FTADRC
+    still wanders (0.44), the tuned ADRC does not (0.005)."""
+    key = "rms_pitch_hold_err_deg_before"
+    f, a = noisy["ftadrc"][key], noisy["adrc"][key]
+    assert f > 10 * a and a < 0.02
+    ft, at = noisy["ftadrc_tuned"][key], noisy["adrc_tuned"][key]
+    assert ft > 10 * at and at < 0.02
 
 
 def test_tuned_against_tuned_in_wind(metrics):
@@ -110,3 +110,17 @@ def test_tuned_against_tuned_in_wind(metrics):
         assert a[key] < f[key], key
     # both far better than the untuned ADRC (0.45 deg roll) and the paper's gains' roll 0.039
     assert a["rms_roll_hold_err_deg_after"] < 0.035 and f["rms_roll_hold_err_deg_after"] < 0.05
+
+
+@pytest.mark.parametrize("name", ["eccentric_mass", "motor_fault"])
+def test_experiments_tuned_adrc_peaks_below_tuned_ftadrc(metrics, name):
+    """README, Results: tuned the same way, the ADRC's peak roll and pitch errors in the two
+    deterministic experiments (no wind, no noise: one run is the answer) are below the
+    FTADRC's (1.01 against 1.74 deg; 0.76 against 1.46 deg), and both far below the paper
+    gains' 10 deg."""
+    window = {"eccentric_mass": "before", "motor_fault": "after"}[name]
+    m = metrics(name, ("ftadrc_tuned", "adrc_tuned"))
+    for axis in ("roll", "pitch"):
+        key = f"max_{axis}_err_deg_{window}"
+        assert m["adrc_tuned"][key] < 0.8 * m["ftadrc_tuned"][key], key
+        assert m["ftadrc_tuned"][key] < 3.0, key
