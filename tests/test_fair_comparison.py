@@ -30,7 +30,7 @@ def test_hover_scenario_holds_level_with_wind_from_1s():
     assert wind["start_time"] == 1.0 and wind["W20"] == 10.0
     roll = next(r for r in sc.references if r.target == "ftadrc_controller.euler_ref[1]")
     assert roll.kind == "constant" and [roll.value(t) for t in (0.0, 4.0, 7.9)] == [0.0] * 3
-    assert {c.name for c in sc.cases} == {"ftadrc", "adrc"}
+    assert {c.name for c in sc.cases} == {"ftadrc", "adrc", "ftadrc_tuned", "adrc_tuned"}
 
 
 def test_mark_file_lists_become_vector_elements(tradeoff, tmp_path):

@@ -23,21 +23,7 @@ from fmus.common.ticks import tick_clock
 from toy_fmus.toy_integrator_fmu import ToyIntegrator
 
 # slow (10 ms) feeds fast (1 ms): fast's input changes once every 10 of its steps
-MULTIRATE = """
-stop_time = 1.0
-connections = [["slow.x", "fast.u"]]
-[fmus.slow]
-fmu = "TOY"
-step = 0.01
-[fmus.fast]
-fmu = "TOY"
-step = 0.001
-[references."slow.u"]
-kind = "constant"
-value = 1.0
-[record]
-variables = ["fast.x"]
-"""
+from test_master import MULTIRATE  # noqa: E402
 
 # a reference that changes every 50 ms, and an event on another input
 SQUARE = """

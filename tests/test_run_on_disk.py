@@ -182,7 +182,8 @@ def test_no_plots_still_writes_the_metrics(tmp_path, fmu_paths):
                  fmu_dir, "--no-plots")
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == {"ftadrc": "completed", "adrc": "completed"}
+    assert summary["status"] == {c: "completed" for c in ("ftadrc", "adrc", "ftadrc_tuned",
+                                                          "adrc_tuned")}
     peak = summary["cases"]["ftadrc"]["peak_duty"]
     assert 0.5 < peak <= 1.0                               # hover duty plus the roll step
     assert run_json(out / "ftadrc")["metrics"]["peak_duty"] == peak

@@ -323,13 +323,16 @@ class TableSlave(Fmi2Slave):
         gather = self._gather_inputs
         if self.ready and step_size > 0.0 and (
                 gather is None or sum(map(abs, gather(self.values))) <= self._least_limit):
-            try:
-                self.advance(current_time, step_size)
-            except (ValueError, ArithmeticError) as exc:
-                self.fail(f"at t = {current_time:.6g} s: {exc}")
-                return False
-            return True
+            return self._advance(current_time, step_size)
         return self._checked_step(current_time, step_size)
+
+    def _advance(self, current_time: float, step_size: float) -> bool:
+        try:
+            self.advance(current_time, step_size)
+        except (ValueError, ArithmeticError) as exc:
+            self.fail(f"at t = {current_time:.6g} s: {exc}")
+            return False
+        return True
 
     def _checked_step(self, current_time: float, step_size: float) -> bool:
         if self.setup_error:
@@ -346,12 +349,7 @@ class TableSlave(Fmi2Slave):
         if problem:
             self.fail(problem)
             return False
-        try:
-            self.advance(current_time, step_size)
-        except (ValueError, ArithmeticError) as exc:
-            self.fail(f"at t = {current_time:.6g} s: {exc}")
-            return False
-        return True
+        return self._advance(current_time, step_size)
 
 
 def _gatherer(indices: Sequence[int]):
