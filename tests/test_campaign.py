@@ -329,3 +329,27 @@ def test_direct_runs_in_a_campaign_match_the_fmi_bytes(tmp_path, fmu_paths):
     if execute._cache.get("pool") is not None:
         execute._cache["pool"].close()
     execute._cache["token"] = None
+
+
+def test_tune_runs_its_candidates_on_a_dask_scheduler(tmp_path, fmu_paths, dask_cluster):
+    """`cosim tune --scheduler ADDR` (docs/tuning.md): 3 evaluations of a 0.3 s wind term, every
+    run on the cluster's own worker processes, none on local ones."""
+    address, workers = dask_cluster
+    cost = tmp_path / "cost.toml"
+    cost.write_text('tuning_seeds = 1\n[[terms]]\nname = "wind"\nscenario = "paper_simulation"\n'
+                    'stop_time = 0.3\nseeded = true\nset = { "dryden_wind.start_time" = 0.0 }\n'
+                    'metric = "rms_err_norm_deg_all"\n')
+    out = tmp_path / "tune"
+    proc = subprocess.run([sys.executable, "-m", "cosim.cli", "tune", str(cost), "--case", "adrc",
+                           "--budget", "3", "--popsize", "2", "--holdout", "0", "--params",
+                           "adrc_omega_o", "--scheduler", address, "--fmu-dir",
+                           str(fmu_dir(fmu_paths)), "--out", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    history = list(csv.DictReader(open(out / "history.csv")))
+    assert [h["evaluation"] for h in history] == ["0", "1", "2"]
+    assert all(float(h["wind"]) > 0 for h in history)
+    rows = read_rows(out / "campaigns" / "wind")
+    assert len(rows) == 3 and all(r["status"] == "completed" for r in rows)
+    cluster_pids = {str(w.pid) for w in workers}
+    assert {r["worker"].rsplit(":", 1)[1] for r in rows} <= cluster_pids
