@@ -47,6 +47,7 @@ import tempfile
 import time
 from collections import defaultdict
 from pathlib import Path
+from unittest import mock
 
 BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent
@@ -110,20 +111,14 @@ def bench_compiled_ab(fmu_dir: Path, stop: float, reps: int) -> dict:
     from cosim.direct import direct_factory
     resolved, files = prepared(fmu_dir)
     runs: dict = defaultdict(list)
-    saved = os.environ.get("COSIM_NATIVE")
-    try:
-        with tempfile.TemporaryDirectory(prefix="bench_ab_") as tmp:
-            for r in range(reps):
-                for native in ("1", "0"):
-                    os.environ["COSIM_NATIVE"] = native
-                    for label, factory in (("fmi", None), ("direct", direct_factory())):
-                        runs[native, label].append(timed_case(
-                            resolved, files, Path(tmp) / f"{native}{label}{r}", stop, factory))
-    finally:
-        if saved is None:
-            os.environ.pop("COSIM_NATIVE", None)
-        else:
-            os.environ["COSIM_NATIVE"] = saved
+    # patch.dict puts os.environ back as it was, whatever happens inside
+    with mock.patch.dict(os.environ), tempfile.TemporaryDirectory(prefix="bench_ab_") as tmp:
+        for r in range(reps):
+            for native in ("1", "0"):
+                os.environ["COSIM_NATIVE"] = native
+                for label, factory in (("fmi", None), ("direct", direct_factory())):
+                    runs[native, label].append(timed_case(
+                        resolved, files, Path(tmp) / f"{native}{label}{r}", stop, factory))
     return {f"{'compiled' if k[0] == '1' else 'python'} {k[1]}":
             {key: min(r[key] for r in rs) for key in ("loop", "cpu")} | {"stop": stop}
             for k, rs in runs.items()}
@@ -135,18 +130,11 @@ def bench_fast_values_ab(fmu_dir: Path, stop: float, reps: int) -> dict:
     interleaved run by run: best loop wall and CPU time of each."""
     resolved, files = prepared(fmu_dir)
     runs: dict = defaultdict(list)
-    saved = os.environ.get("COSIM_FMU_FAST")
-    try:
-        with tempfile.TemporaryDirectory(prefix="bench_fast_") as tmp:
-            for r in range(reps):
-                for fast in ("1", "0"):
-                    os.environ["COSIM_FMU_FAST"] = fast
-                    runs[fast].append(timed_case(resolved, files, Path(tmp) / f"{fast}{r}", stop))
-    finally:
-        if saved is None:
-            os.environ.pop("COSIM_FMU_FAST", None)
-        else:
-            os.environ["COSIM_FMU_FAST"] = saved
+    with mock.patch.dict(os.environ), tempfile.TemporaryDirectory(prefix="bench_fast_") as tmp:
+        for r in range(reps):
+            for fast in ("1", "0"):
+                os.environ["COSIM_FMU_FAST"] = fast
+                runs[fast].append(timed_case(resolved, files, Path(tmp) / f"{fast}{r}", stop))
     return {("values in C" if k == "1" else "pythonfmu get/set"):
             {key: min(r[key] for r in rs) for key in ("loop", "cpu")} | {"stop": stop}
             for k, rs in runs.items()}
