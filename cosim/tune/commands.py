@@ -1,12 +1,12 @@
 """`cosim tune`: argument parsing over cosim.tune.tuner."""
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 
 def add_parser(sub) -> None:
+    from cosim.cli import _parse_set          # the same --set syntax as cosim run
     t = sub.add_parser("tune", help="tune a case's controller (CMA-ES over a campaign cost), "
                        "then score it on held-out seeds")
     t.add_argument("target", help="a cost file (shipped: fair) or a scenario; a cost file's "
@@ -22,7 +22,8 @@ def add_parser(sub) -> None:
     t.add_argument("--params", default=None,
                    help="comma-separated parameters to tune, as names (L) or dimensions "
                         "(L[1,2]) [all the algorithm declares]")
-    t.add_argument("--set", action="append", default=None, metavar="INST.VAR=VALUE",
+    t.add_argument("--set", action="append", type=_parse_set, default=None,
+                   metavar="INST.VAR=VALUE",
                    help="a value for every run, e.g. ftadrc_controller.sample_period=0.005")
     t.add_argument("--popsize", type=int, default=None, help="CMA-ES population [4 + 3 ln n]")
     t.add_argument("--sigma0", type=float, default=0.25,
@@ -40,16 +41,9 @@ def add_parser(sub) -> None:
 
 
 def cmd_tune(args) -> int:
-    from cosim.cli import _parse_set
     from cosim.scenario import ScenarioError
     from cosim.tune.tuner import TuneOptions, Tuner
-    overrides = {}
-    for item in args.set or []:
-        try:
-            name, value = _parse_set(item)
-        except argparse.ArgumentTypeError as exc:
-            raise ScenarioError(str(exc))
-        overrides[name] = value
+    overrides = dict(args.set or [])
     if args.sigma0 <= 0 or args.sigma0 > 1:
         raise ScenarioError(f"--sigma0 {args.sigma0}: allowed: 0 < sigma0 <= 1")
     if args.popsize is not None and args.popsize < 2:
