@@ -136,9 +136,11 @@ def build_one(source: FmuSource, out_dir: Path, force: bool = False) -> tuple[Pa
 
 def _kernel_sources(source: FmuSource) -> list[tuple[Path, Path]]:
     """`(bundle root, C file)` for the compiled steps of this FMU's own package
-    (`fmus/<name>/*.c`); the other FMUs bundle the files but do not use them."""
+    (`fmus/<name>/*.c`; the other FMUs bundle the files but do not use them) and the shared
+    `fmus/common/*.c` (the step in C, fmus/common/native_step.py)."""
     return [(root, c_file) for root in source.bundle
-            for c_file in sorted((root / source.name).glob("*.c"))]
+            for folder in (source.name, "common")
+            for c_file in sorted((root / folder).glob("*.c"))]
 
 
 def _compiled_kernels(source: FmuSource, tmp: Path) -> dict[str, Path]:

@@ -16,6 +16,7 @@ pythonfmu's C++ wrapper and its per-call Python lists, and fmpy.
 from __future__ import annotations
 
 import importlib
+import os
 from dataclasses import dataclass
 from operator import itemgetter
 from pathlib import Path
@@ -129,14 +130,35 @@ class DirectInstance(InstanceBase):
                 def get():
                     return pick(values)
         do_step = slave.do_step
-
-        def step(t: float, h: float) -> None:
-            self.time = t
-            if not do_step(t, h):
-                self._raise("fmi2DoStep", 2)
-            self.time = t + h
+        in_c = self._step_in_c()
+        if in_c is not None:
+            def step(t: float, h: float) -> None:
+                self.time = t
+                if not in_c(t, h) and not do_step(t, h):
+                    self._raise("fmi2DoStep", 2)
+                self.time = t + h
+        else:
+            def step(t: float, h: float) -> None:
+                self.time = t
+                if not do_step(t, h):
+                    self._raise("fmi2DoStep", 2)
+                self.time = t + h
 
         return put, step, get
+
+    def _step_in_c(self):
+        """The slave's whole step in C (fmus/common/native_step.py), as the FMU's loader runs
+        it, or None (no compiled step; or COSIM_STEP_IN_C=0 or COSIM_FMU_FAST=0, which turn it
+        off there too)."""
+        desc = getattr(self.slave, "_native_desc", None)
+        if desc is None or "0" in (os.environ.get("COSIM_STEP_IN_C"),
+                                   os.environ.get("COSIM_FMU_FAST")):
+            return None
+        from fmus.common import native_step
+        call = native_step.caller(desc, self.values, self.slave.resources)
+        if call is not None:
+            desc.host = 1
+        return call
 
     # -- life cycle ---------------------------------------------------------------------------
     def initialize(self, start_time: float, parameters: dict | None = None,

@@ -110,8 +110,6 @@ typedef struct {
       (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer o[],         \
        fmi2Real v[]),                                                                          \
       (c, vr, n, o, v))                                                                        \
-    X(fmi2Status, fmi2DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean flag),    \
-      (c, t, h, flag))                                                                         \
     X(fmi2Status, fmi2CancelStep, (fmi2Component c), (c))                                     \
     X(fmi2Status, fmi2GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v),    \
       (c, k, v))                                                                               \
@@ -132,7 +130,9 @@ typedef struct {
       (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]), (c, vr, n, v))   \
     X(fmi2Status, fmi2SetReal,                                                                \
       (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]),            \
-      (c, vr, n, v))
+      (c, vr, n, v))                                                                           \
+    X(fmi2Status, fmi2DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean flag),    \
+      (c, t, h, flag))
 
 typedef fmi2Component (*instantiate_fn)(fmi2String, fmi2Type, fmi2String, fmi2String,
                                         const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
@@ -382,8 +382,18 @@ static struct {
     void (*DecRef)(PyObj *);
     char *(*Bytes_AsString)(PyObj *);
     long (*Bytes_Size)(PyObj *);
+    void *(*Long_AsVoidPtr)(PyObj *);
 } py;
 static int py_state; /* 0 not looked up yet, 1 found, -1 missing */
+
+/* The first fields of the slave's step-in-C descriptor (fmus/common/values_step.c: native_step;
+ * docs/fmu_hosts.md, "the step in C"): `values_step` runs a whole doStep in C and returns 0, or
+ * 1 if that step is for the Python do_step (the slave's C step is not ready, or declines). */
+typedef struct native_step {
+    int (*values_step)(struct native_step *d, PyObj *values, double t, double h);
+    int enabled;
+    int host;    /* set here: this library calls values_step */
+} native_step;
 
 #define FAST_MAX 256
 typedef struct {
@@ -392,6 +402,7 @@ typedef struct {
     PyObj *flags_obj;       /* its `_fast_flags` bytes (held) */
     const unsigned char *flags;
     long n;
+    native_step *native;    /* the slave's descriptor (lives as long as the slave), or NULL */
 } fast_slot;
 static fast_slot fast[FAST_MAX];
 static pthread_mutex_t fast_lock = PTHREAD_MUTEX_INITIALIZER;
@@ -407,6 +418,7 @@ static int python_api(void) {
     PY(Float_AsDouble, "PyFloat_AsDouble") PY(Float_FromDouble, "PyFloat_FromDouble")
     PY(Err_Occurred, "PyErr_Occurred") PY(Err_Clear, "PyErr_Clear") PY(DecRef, "Py_DecRef")
     PY(Bytes_AsString, "PyBytes_AsString") PY(Bytes_Size, "PyBytes_Size")
+    PY(Long_AsVoidPtr, "PyLong_AsVoidPtr")
 #undef PY
     py_state = ok ? 1 : -1;
     return ok;
@@ -440,10 +452,19 @@ static void fast_offer_end(PyObj *offers, fmi2Component c) {
     int g = py.GILState_Ensure();
     py.Sys_SetObject("_cosim_fast_slaves", NULL);
     PyObj *values = NULL, *flags = NULL;
+    native_step *native = NULL;
     if (c && py.List_Size(offers) == 1) {
         PyObj *slave = py.List_GetItem(offers, 0);
         values = py.Object_GetAttrString(slave, "values");
         flags = py.Object_GetAttrString(slave, "_fast_flags");
+        const char *off = getenv("COSIM_STEP_IN_C");       /* read per instance, as above */
+        PyObj *address = off && strcmp(off, "0") == 0
+                             ? NULL : py.Object_GetAttrString(slave, "_native_address");
+        if (address) {
+            native = (native_step *)py.Long_AsVoidPtr(address);
+            py.DecRef(address);
+        }
+        py.Err_Clear();
     }
     long n = values && flags ? py.List_Size(values) : -1;
     char *bytes = n >= 0 ? py.Bytes_AsString(flags) : NULL;
@@ -455,6 +476,8 @@ static void fast_offer_end(PyObj *offers, fmi2Component c) {
             slot->flags_obj = flags;
             slot->flags = (const unsigned char *)bytes;
             slot->n = n;
+            slot->native = native;
+            if (native) native->host = 1;
             slot->c = c;
             values = flags = NULL;     /* kept */
         }
@@ -528,6 +551,20 @@ EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], si
         if (i == n) return fmi2OK;
     }
     return real.fmi2SetReal(c, vr, n, v);
+}
+
+/* A whole step in C where the slave has one ready; else pythonfmu's doStep (the Python one). */
+EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean flag) {
+    if (!loaded) return fmi2Error;
+    fast_slot *slot = py_state > 0 && c ? fast_find(c) : NULL;
+    native_step *d = slot ? slot->native : NULL;
+    if (d && d->enabled && d->values_step) {
+        int g = py.GILState_Ensure();
+        int declined = d->values_step(d, slot->values, t, h);
+        py.GILState_Release(g);
+        if (!declined) return fmi2OK;
+    }
+    return real.fmi2DoStep(c, t, h, flag);
 }
 
 EXPORT fmi2Status fmi2Reset(fmi2Component c) {

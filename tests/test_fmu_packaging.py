@@ -122,19 +122,19 @@ def test_fmus_load_one_after_another_in_a_fresh_process(fmu_paths, tmp_path):
 @pytest.mark.parametrize("name", FMU_NAMES)
 def test_each_fmu_carries_only_its_own_compiled_step_built_from_this_source(fmu_paths, name):
     """The build compiles fmus/<name>/*.c into that FMU only (the others bundle the source but
-    never use it), under the name of this source's digest; DrydenWind has none."""
+    never use it) and fmus/common/*.c (the step in C) into every FMU, each under the name of
+    this source's digest."""
     import zipfile
     from fmus.common import native
-    from fmus.ftadrc_controller import kernel as ctl_kernel
-    from fmus.motor_prop import kernel as motor_kernel
-    from fmus.rigid_body import kernel as rb_kernel
-    sources = {"motor_prop": motor_kernel.SOURCE, "rigid_body": rb_kernel.SOURCE,
-               "ftadrc_controller": ctl_kernel.SOURCE}
+    package = Path(__file__).resolve().parent.parent / "fmus"
     with zipfile.ZipFile(fmu_paths[name]) as z:
-        libraries = [n for n in z.namelist() if n.startswith("resources/")
-                     and n.endswith((".so", ".dll", ".dylib"))]
-    expected = [f"resources/fmus/{name}/{native.library_name(sources[name])}"] \
-        if name in sources else []
+        libraries = sorted(n for n in z.namelist() if n.startswith("resources/")
+                           and n.endswith((".so", ".dll", ".dylib")))
+    expected = sorted(f"resources/fmus/{folder}/{native.library_name(c)}"
+                      for folder in (name, "common")
+                      for c in (package / folder).glob("*.c"))
+    assert "resources/fmus/common/" + native.library_name(package / "common/values_step.c") \
+        in expected
     assert libraries == expected
 
 

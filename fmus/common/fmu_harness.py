@@ -44,6 +44,7 @@ Errors (pythonfmu 0.7.0 can return only fmi2OK, fmi2Discard and fmi2Fatal, docs/
 """
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import math
 import sys
@@ -54,7 +55,7 @@ from typing import Any, Sequence
 from pythonfmu import Fmi2Causality, Fmi2Slave, Integer, Real
 from pythonfmu.enums import Fmi2Status, Fmi2Variability
 
-from fmus.common import fmu_state
+from fmus.common import fmu_state, native_step
 from fmus.common.interface import Variable, groups
 
 
@@ -90,6 +91,12 @@ class TableSlave(Fmi2Slave):
         self.ready = False   # set once setup_model has succeeded
         for i, v in enumerate(table):
             self._register(i, v)
+        # the step in C (fmus/common/native_step.py): one descriptor for the slave's life,
+        # filled by `attach_native` when the model has a compiled step
+        self._native_desc = native_step.Descriptor()
+        self._native_address = ctypes.addressof(self._native_desc)
+        self._native = None
+        self._native_synced = 0
         self._offer_values()
 
     def _offer_values(self) -> None:
@@ -166,6 +173,47 @@ class TableSlave(Fmi2Slave):
                 kwargs[f.name] = tuple(value) if isinstance(value, list) else value
         return cls(**kwargs)
 
+    def attach_native(self, step, ctx, in_refs: Sequence[int], out_refs: Sequence[int],
+                      out_buffer=None) -> bool:
+        """Let a host run whole steps in C (docs/fmu_hosts.md, "the step in C"): `step` is the
+        FMU's C step (`int step(void *ctx, double t, double h, const double *in, double
+        *out)`, a function of its kernel library), `ctx` its context (a ctypes object),
+        `in_refs` the value references of every input in the order of `in`, `out_refs` that
+        of each `out[j]` written back. Called from `setup_model`; the subclass then defines
+        `native_pull` and `native_push`. False (and the Python step) if values_step.c has no
+        library here."""
+        if sorted(in_refs) != sorted(self._inputs):
+            raise RuntimeError(f"{self.modelName}: the C step must read every input of the table")
+        lib = native_step.values_library(self.resources)
+        if lib is None:
+            return False
+        # no limit: any finite value (inf is beyond the largest double)
+        limits = [sys.float_info.max if self.table[i].limit is None else float(self.table[i].limit)
+                  for i in in_refs]
+        out_int = [int(self.table[i].kind == "Integer") for i in out_refs]
+        self._native = native_step.Attached(self._native_desc, lib, step, ctx, in_refs, limits,
+                                            out_refs, out_int, out_buffer)
+        return True
+
+    def native_pull(self) -> None:
+        """Bring the Python model up to date from the C step's context."""
+
+    def native_push(self) -> None:
+        """Give the C step's context the Python model's state."""
+
+    def _native_in_use(self) -> bool:
+        return self._native is not None and self._native_desc.host
+
+    def _sync_from_native(self) -> None:
+        if self._native_in_use() and self._native_desc.steps != self._native_synced:
+            self.native_pull()
+            self._native_synced = self._native_desc.steps
+
+    def _sync_to_native(self) -> None:
+        if self._native is not None:
+            self.native_push()
+            self._native_synced = self._native_desc.steps
+
     def fail(self, message: str) -> None:
         self.last_error = f"{self.modelName} '{self.instance_name}': {message}"
         self.log(self.last_error, Fmi2Status.error)
@@ -237,10 +285,13 @@ class TableSlave(Fmi2Slave):
     # whole instance but its FMI session, structure rebuilt from the parameters where bytes
     # are set into another instance (fmus/common/fmu_state.py).
     def _get_fmu_state(self):
+        self._sync_from_native()
         return fmu_state.snapshot(fmu_state.state_root(self))
 
     def _set_fmu_state(self, state):
         fmu_state.restore(self, state, self.setup_model)
+        self._native_desc.enabled = int(self.ready and self._native is not None)
+        self._sync_to_native()
 
     @staticmethod
     def _fmu_state_to_bytes(state) -> bytes:
@@ -281,6 +332,8 @@ class TableSlave(Fmi2Slave):
     def exit_initialization_mode(self):
         self.setup_error = None
         self.ready = False
+        self._native_desc.enabled = 0
+        self._native = None              # setup_model attaches a new one
         for i in self._params:
             problem = _bound_problem(self.table[i], self.values[i])
             if problem:
@@ -300,6 +353,8 @@ class TableSlave(Fmi2Slave):
             self._reject_setup(f"invalid parameters: {problem} at initialisation")
             return
         self.ready = True
+        self._native_desc.enabled = int(self._native is not None)
+        self._sync_to_native()
 
     def _output_problem(self) -> str | None:
         """The first non-finite Real output, or None."""
@@ -316,6 +371,14 @@ class TableSlave(Fmi2Slave):
                 self.values[i] = math.nan
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._native_in_use():        # steps may have run in C, and more will
+            self._sync_from_native()
+            ok = self._python_step(current_time, step_size)
+            self._sync_to_native()
+            return ok
+        return self._python_step(current_time, step_size)
+
+    def _python_step(self, current_time: float, step_size: float) -> bool:
         # The common case in one test, the same checks as `_checked_step` in short: `ready`
         # (never True with a setup_error, see exit_initialization_mode), a positive step, and
         # the inputs cleared by _input_problem's sum test. Anything else, or a sum beyond it,

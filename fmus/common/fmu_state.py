@@ -29,9 +29,11 @@ from typing import Any, Callable
 FORMAT = 1
 # attributes of a slave that belong to its FMI session, not to its state
 SESSION = frozenset({"vars", "instance_name", "resources", "visible", "log_queue", "guid",
-                     "_accessors", "_last_get", "_last_set", "_gather_inputs", "_fast_flags"})
+                     "_accessors", "_last_get", "_last_set", "_gather_inputs", "_fast_flags",
+                     "_native_desc", "_native_address", "_native_synced"})
 _ATOMS = (type(None), bool, int, float, complex, str, bytes)
-_CTYPES = (ctypes._SimpleCData, ctypes.Array, ctypes._Pointer, ctypes._CFuncPtr, ctypes.CDLL)
+_CTYPES = (ctypes._SimpleCData, ctypes.Array, ctypes._Pointer, ctypes._CFuncPtr, ctypes.CDLL,
+            ctypes.Structure, ctypes.Union)
 
 
 def state_root(slave) -> dict:

@@ -12,13 +12,16 @@ if _FROM_FMU:
     sys.path.insert(0, _HERE)
 try:
     from fmus.common.fmu_harness import TableSlave
-    from fmus.dryden_wind import interface, model
+    from fmus.dryden_wind import interface, kernel, model
 finally:
     if _FROM_FMU:
         sys.path.remove(_HERE)
         for _n in [n for n in sys.modules if n.split(".")[0] == "fmus"]:
             del sys.modules[_n]
         sys.modules.update(_HOST)
+
+
+KERNEL_SOURCE = "fmus/dryden_wind/kernel.c"   # inside the FMU's resources; its library beside it
 
 
 class DrydenWind(TableSlave):
@@ -40,6 +43,16 @@ class DrydenWind(TableSlave):
         self.model = model.DrydenWindModel(params)
         self._out = tuple(self.index["wind_ned"])
         self.publish(self._experiment_start)
+        # the whole doStep in C (fmus/common/native_step.py): a look-up in the current block
+        source = os.path.join(self.resources, KERNEL_SOURCE) if self.resources else kernel.SOURCE
+        lib = kernel.load(build_if_missing=not _FROM_FMU, source=source)
+        if lib is not None:
+            self._lookup = kernel.BlockLookup(self.model, model.ONSET_TOL)
+            self.attach_native(lib.dryden_fmu_step, self._lookup.ctx, [], self._out)
+
+    # the samples are the Python model's; C only reads the current block
+    def native_push(self):
+        self._lookup.give(self.model)
 
     def advance(self, t, h):
         self.publish(t + h)

@@ -71,7 +71,7 @@ SAMPLE_TIME_MIN = 1e-6       # s
 SPEC_NAMES = ("MIL-F-8785C", "MIL-HDBK-1797")
 SEED_MAX = 2**31 - 1         # FMI Integer
 BLOCK_SIZE = 4096            # samples per axis and block
-_ONSET_TOL = 1e-6            # of a sample: absorbs rounding in the importer's time
+ONSET_TOL = 1e-6            # of a sample: absorbs rounding in the importer's time
 
 
 def _finite(name: str, value, unit: str) -> float:
@@ -347,7 +347,7 @@ def turbulence_samples(params: DrydenParams, n: int, block_size: int = BLOCK_SIZ
 def wind_record(params: DrydenParams, duration: float, block_size: int = BLOCK_SIZE):
     """(t, wind) with t = start_time + k sample_time over `duration` s from the onset, and
     wind (N, 3) the earth-frame wind (m/s) held from each t until the next."""
-    n = int(math.floor(duration / params.sample_time + _ONSET_TOL)) + 1
+    n = int(math.floor(duration / params.sample_time + ONSET_TOL)) + 1
     uvw = turbulence_samples(params, n, block_size).T
     t = params.start_time + params.sample_time * np.arange(n)
     return t, turbulence_to_ned(uvw, params).T
@@ -371,9 +371,9 @@ class DrydenWindModel:
     def sample_index(self, t: float) -> int:
         """Index of the sample held at time t, or -1 before start_time."""
         x = (t - self._t0) * self._inv_dt
-        if x < -_ONSET_TOL:
+        if x < -ONSET_TOL:
             return -1
-        return int(math.floor(x + _ONSET_TOL))
+        return int(math.floor(x + ONSET_TOL))
 
     def wind_at(self, t: float) -> tuple[float, float, float]:
         """Earth-frame wind (N, E, D) in m/s at time t (s)."""

@@ -46,6 +46,7 @@ finally:
 _OUTPUTS = ("duty", "tau_cmd", "tau_alloc", "dtau_hat", "mu", "xi3_hat", "sigma", "sigma_norm",
             "rho_td", "branch", "saturated", "levant_axes")
 KERNEL_SOURCE = "fmus/ftadrc_controller/ftadrc.c"     # its compiled library lies beside it
+SCHEDULE_SOURCE = "fmus/ftadrc_controller/sample_schedule.c"   # the step in C
 
 
 class FtadrcController(TableSlave):
@@ -98,6 +99,28 @@ class FtadrcController(TableSlave):
             raise ValueError(f"initial inputs: {exc}") from None
         self.ctrl.set_state(pristine)
         self.publish(out)
+        if lib is not None:
+            self._attach_schedule()
+
+    def _attach_schedule(self):
+        """The whole doStep in C (fmus/common/native_step.py), if its library is here."""
+        source = (os.path.join(self.resources, SCHEDULE_SOURCE) if self.resources
+                  else kernel.SCHEDULE_SOURCE)
+        lib = kernel.load_schedule(build_if_missing=not _FROM_FMU, source=source)
+        if lib is None:
+            return
+        self._schedule = self.ctrl.schedule(self.t0, self.next_k)
+        in_refs = range(self._in_block.start, self._in_block.stop)
+        out_refs = [*range(self._out_real.start, self._out_real.stop), *self._out_int]
+        self.attach_native(lib.ftadrc_fmu_step, self._schedule, in_refs, out_refs)
+
+    # the controller's state is ftadrc.c's struct, shared by both steps; only the schedule
+    # is kept twice
+    def native_pull(self):
+        self.next_k = self._schedule.next_k
+
+    def native_push(self):
+        self._schedule.next_k = self.next_k
 
     def advance(self, t, h):
         ctrl = self.ctrl

@@ -18,14 +18,18 @@ PARAMS = ("kt", "inv_kv", "inv_rm", "inv_j", "i0", "vb", "ks_t", "ks_q", "kq0", 
           "wb", "wmax", "radius", "gamma_w", "max_substep", "rm", "jr", "rm_j_kt", "rm_kq0_kt",
           "rm_i0", "speed_mode", "lc_lo", "lc_hi", "mu_hi", "t_lc0", "t_inv_dlc", "t_mu0",
           "t_inv_dmu", "t_nl", "t_nm", "t_nmu")
+_D = ctypes.POINTER(ctypes.c_double)
 # out[]: name -> (start, length)
 OUT = {"thrust": (0, 4), "drag_torque": (4, 4), "motor_torque": (8, 4), "rotor_speed": (12, 4),
        "current": (16, 4), "voltage": (20, 4), "lambda_c": (24, 4), "mu": (28, 4),
        "ct": (32, 4), "cq": (36, 4), "command": (40, 4), "hub_velocity": (44, 12)}
 N_IN, N_STATE, N_OUT = 17, 12, 56
 
-_D = ctypes.POINTER(ctypes.c_double)
 
+class FmuStep(ctypes.Structure):
+    """`motor_fmu` of kernel.c: the context of the FMU's step in C."""
+    _fields_ = [("p", _D), ("tables", ctypes.POINTER(_D)), ("state", ctypes.c_double * N_STATE),
+                ("time", ctypes.c_double), ("out", ctypes.c_double * N_OUT)]
 
 def load(build_if_missing: bool = False, source: Path | str = SOURCE) -> ctypes.CDLL | None:
     """The library of `source` (an FMU passes the copy in its own resources folder)."""
@@ -60,6 +64,10 @@ class MotorKernel:
         self._h = ctypes.c_double()
         # every argument is a ctypes object made here: no argtypes conversion per call
         self._call = native.untyped(lib, "motor_step")
+
+    def fmu_step(self) -> FmuStep:
+        """A context for kernel.c's `motor_fmu_step` with this model's constants."""
+        return FmuStep(p=ctypes.cast(self._p, _D), tables=self._tables)
 
     def step(self, h: float, state: list, duty, wind_ned, rho, omega, effectiveness
              ) -> tuple[list, list]:

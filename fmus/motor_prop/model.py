@@ -588,6 +588,12 @@ class MotorPropModel:
         are `kernel.OUT`)."""
         state, out = self._kernel.step(h, self.omega_r + self.integ + self.ref, duty, wind_ned,
                                        rho, omega, effectiveness)
+        self.adopt_kernel_step(state, out)
+        self.time += h
+        return self.out
+
+    def adopt_kernel_step(self, state, out) -> None:
+        """Take a kernel step's end state and output block (also one the FMU ran in C)."""
         self.omega_r, self.integ, self.ref = state[0:4], state[4:8], state[8:12]
         o = self.out
         (o.thrust, o.drag_torque, o.motor_torque, o.rotor_speed, o.current, o.voltage,
@@ -597,5 +603,3 @@ class MotorPropModel:
         hub = out[44:56]
         self.hub_velocity = [tuple(hub[0:3]), tuple(hub[3:6]), tuple(hub[6:9]), tuple(hub[9:12])]
         self._aero_key = self._raw_inputs = None    # the Python step's caches no longer apply
-        self.time += h
-        return o

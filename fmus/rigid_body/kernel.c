@@ -192,3 +192,56 @@ int rigid_body_step(const double *p, double h, const double *in, int has_inputs,
     outputs(p, x, held, out);
     return 0;
 }
+
+/* The FMU's doStep in C (docs/fmu_hosts.md, "the step in C"; fmus/common/values_step.c calls
+ * it): rigid_body_step with the inputs given, then the outputs as the FMU publishes them
+ * without sensor noise: RigidBodyModel._update_specific_force and Sensor.measure (rho_meas =
+ * rho, omega_meas = omega + bias). */
+typedef struct {
+    const double *p;
+    double x[6], held[4];
+    double time;             /* RigidBodyModel.time, accumulated as there */
+    double out[15];          /* rigid_body_step's */
+    double imu[3], gravity, bias[3];
+} rigid_body_fmu;
+
+static void specific_force(const rigid_body_fmu *b, double f[3])
+{
+    double r1 = b->x[0], r2 = b->x[1], r3 = b->x[2], w1 = b->x[3], w2 = b->x[4], w3 = b->x[5];
+    double wd1 = b->out[O_OMEGA_DOT], wd2 = b->out[O_OMEGA_DOT + 1], wd3 = b->out[O_OMEGA_DOT + 2];
+    double s = r1 * r1 + r2 * r2 + r3 * r3;
+    double px = b->imu[0], py = b->imu[1], pz = b->imu[2];
+    double g = b->gravity;
+    double k = 4.0 / ((1.0 + s) * (1.0 + s));
+    double cx = w2 * pz - w3 * py;
+    double cy = w3 * px - w1 * pz;
+    double cz = w1 * py - w2 * px;
+    f[0] = wd2 * pz - wd3 * py + (w2 * cz - w3 * cy) - g * k * (2.0 * r1 * r3 - (1.0 - s) * r2);
+    f[1] = wd3 * px - wd1 * pz + (w3 * cx - w1 * cz) - g * k * (2.0 * r2 * r3 + (1.0 - s) * r1);
+    f[2] = wd1 * py - wd2 * px + (w1 * cy - w2 * cx) - g * (1.0 - 2.0 * k * (r1 * r1 + r2 * r2));
+}
+
+/* 0: stepped, o[] = rho, omega, euler, rho_dot, rho_ddot, tau_body, rho_meas, omega_meas,
+ * specific_force (27 values, the FMU's output order); -1: not here (h not finite, or a
+ * non-finite input torque or state: the Python step raises the error). */
+int rigid_body_fmu_step(void *ctx, double t, double h, const double *in, double *o)
+{
+    rigid_body_fmu *b = ctx;
+    double scratch[6];
+    (void)t;
+    if (!isfinite(h) || rigid_body_step(b->p, h, in, 1, b->held, b->x, b->out, scratch))
+        return -1;
+    b->time += h;
+    for (int i = 0; i < 3; i++) {
+        o[i] = b->x[i];
+        o[3 + i] = b->x[3 + i];
+        o[6 + i] = b->out[O_EULER + i];
+        o[9 + i] = b->out[O_RHO_DOT + i];
+        o[12 + i] = b->out[O_RHO_DDOT + i];
+        o[15 + i] = b->out[O_TAU_BODY + i];
+        o[18 + i] = b->x[i];
+        o[21 + i] = b->x[3 + i] + b->bias[i];
+    }
+    specific_force(b, o + 24);
+    return 0;
+}

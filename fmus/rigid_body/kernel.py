@@ -16,6 +16,14 @@ N_IN, N_OUT = 15, 15
 OK, BAD_INPUTS, BAD_STATE = 0, 1, 2
 
 _D = ctypes.POINTER(ctypes.c_double)
+_V3 = ctypes.c_double * 3
+
+
+class FmuStep(ctypes.Structure):
+    """`rigid_body_fmu` of kernel.c: the context of the FMU's step in C."""
+    _fields_ = [("p", _D), ("x", ctypes.c_double * 6), ("held", ctypes.c_double * 4),
+                ("time", ctypes.c_double), ("out", ctypes.c_double * N_OUT), ("imu", _V3),
+                ("gravity", ctypes.c_double), ("bias", _V3)]
 
 
 def load(build_if_missing: bool = False, source: Path | str = SOURCE) -> ctypes.CDLL | None:
@@ -51,6 +59,11 @@ class RigidBodyKernel:
         self._call = native.untyped(lib, "rigid_body_step")
         self._h = ctypes.c_double()
         self._has_inputs = ctypes.c_int()
+
+    def fmu_step(self, imu_position, gravity: float, rate_bias) -> FmuStep:
+        """A context for kernel.c's `rigid_body_fmu_step` with this model's constants."""
+        return FmuStep(p=ctypes.cast(self._p, _D), imu=_V3(*imu_position), gravity=gravity,
+                       bias=_V3(*rate_bias))
 
     def step(self, h: float, x: tuple, held: tuple, inputs) -> tuple[int, list, list, list]:
         """`(status, new x, new held, out)`; on a status other than OK, the values the Python

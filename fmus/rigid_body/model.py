@@ -394,9 +394,14 @@ class RigidBodyModel:
             _check_finite(tuple(x), "inputs")
         if status == kernel.BAD_STATE:
             _check_finite(tuple(x), "state after the step")
+        self.adopt_kernel_step(x, held, out)
+        self.time += h
+
+    def adopt_kernel_step(self, x, held, out) -> None:
+        """Take a kernel step's state (rho, omega), held inputs (tau, h_r) and output block
+        (also one the FMU ran in C)."""
         self.rho, self.omega = tuple(x[0:3]), tuple(x[3:6])
         self._tau_in, self._h_r = tuple(held[0:3]), held[3]
-        self.time += h
         self.rho_dot, self.rho_ddot, self.omega_dot = (tuple(out[0:3]), tuple(out[3:6]),
                                                        tuple(out[6:9]))
         self.tau_body, self.euler = tuple(out[9:12]), tuple(out[12:15])

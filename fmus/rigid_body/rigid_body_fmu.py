@@ -45,7 +45,7 @@ class RigidBody(TableSlave):
         # the compiled step if there is one for this platform (bundled by `cosim build`; an
         # FMU never compiles, this package used in-process may, into the user cache)
         source = os.path.join(self.resources, KERNEL_SOURCE) if self.resources else kernel.SOURCE
-        lib = kernel.load(build_if_missing=not _FROM_FMU, source=source)
+        lib = self._kernel_lib = kernel.load(build_if_missing=not _FROM_FMU, source=source)
         self.model = model.RigidBodyModel(self.record(model.RigidBodyParams), self.start_time,
                                           kernel_lib=lib)
         self.values[self._compiled] = int(self.model.native)
@@ -53,6 +53,25 @@ class RigidBody(TableSlave):
         v = self.values
         self.model.set_inputs(*(v[s] for s in self._in))
         self.publish(self.start_time)
+        if self.model.native and not self.sensor.noisy:   # the whole doStep in C
+            p = self.model.params                           # (fmus/common/native_step.py)
+            self._fmu_step = self.model._kernel.fmu_step(p.imu_position, p.gravity,
+                                                         self.sensor.params.rate_bias)
+            in_refs = [i for s in self._in for i in range(s.start, s.stop)]
+            out_refs = [*range(self._out.start, self._out.stop),
+                        *range(self._force.start, self._force.stop)]
+            self.attach_native(lib.rigid_body_fmu_step, self._fmu_step, in_refs, out_refs)
+
+    def native_pull(self):
+        c = self._fmu_step
+        self.model.adopt_kernel_step(c.x[:], c.held[:], c.out[:])
+        self.model.time = c.time
+
+    def native_push(self):
+        m, c = self.model, self._fmu_step
+        c.x[:] = m.rho + m.omega
+        c.held[:] = m._tau_in + (m._h_r,)
+        c.time = m.time
 
     def advance(self, t, h):
         v = self.values

@@ -1,0 +1,88 @@
+"""The step in C (docs/fmu_hosts.md): a whole doStep of a slave whose model has a compiled step,
+run by `values_step.c` without Python bytecode, while the Python model stays the reference.
+
+A slave owns one `Descriptor` for its life (the FMU's loader reads its address once, at
+fmi2Instantiate). `attach` fills it when the model is built: the FMU's C step (a function of
+its kernel library, `int step(ctx, t, h, in, out)`), the step's context, and which value
+references are read into `in` and written from `out`. A host that calls `values_step` (the
+loader, or cosim.direct in process) sets `host`.
+
+While steps run in C, the Python model falls behind: before Python uses it (a Python doStep,
+an FMU state) the slave's `native_pull` brings it up to date from the C context, and after
+Python changed it, `native_push` gives the C context the Python state. `steps`, counted in C,
+says whether a pull is due.
+"""
+from __future__ import annotations
+
+import ctypes
+from pathlib import Path
+
+from fmus.common import native
+
+SOURCE = Path(__file__).with_name("values_step.c")
+_D = ctypes.POINTER(ctypes.c_double)
+_I = ctypes.POINTER(ctypes.c_int)
+
+
+class Descriptor(ctypes.Structure):
+    """`native_step` of values_step.c."""
+    _fields_ = [("values_step", ctypes.c_void_p), ("enabled", ctypes.c_int),
+                ("host", ctypes.c_int), ("step", ctypes.c_void_p), ("ctx", ctypes.c_void_p),
+                ("n_in", ctypes.c_int), ("n_out", ctypes.c_int), ("in_ref", _I),
+                ("in_limit", _D), ("out_ref", _I), ("out_int", ctypes.POINTER(ctypes.c_ubyte)),
+                ("in_buf", _D), ("out_buf", _D), ("steps", ctypes.c_ulong)]
+
+
+def values_library(resources: str | None) -> ctypes.CDLL | None:
+    """The compiled values_step.c (in an FMU, the copy in its resources), or None."""
+    source = Path(resources) / "fmus/common/values_step.c" if resources else SOURCE
+    if not source.exists():
+        source = SOURCE
+    return native.load(source, build_if_missing=not resources or source == SOURCE)
+
+
+class Attached:
+    """What `attach` keeps alive: the arrays the descriptor points into, and the context."""
+
+    def __init__(self, desc: Descriptor, values_lib: ctypes.CDLL, step, ctx, in_refs,
+                 in_limits, out_refs, out_int, out_buffer=None):
+        n_in, n_out = len(in_refs), len(out_refs)
+        self.ctx = ctx
+        self._in_ref = (ctypes.c_int * max(n_in, 1))(*in_refs)
+        self._in_limit = (ctypes.c_double * max(n_in, 1))(*in_limits)
+        self._out_ref = (ctypes.c_int * max(n_out, 1))(*out_refs)
+        self._out_int = (ctypes.c_ubyte * max(n_out, 1))(*out_int)
+        self._in = (ctypes.c_double * max(n_in, 1))()
+        self.out = out_buffer if out_buffer is not None else (ctypes.c_double * max(n_out, 1))()
+        desc.values_step = ctypes.cast(values_lib.cosim_values_step, ctypes.c_void_p).value
+        desc.step = ctypes.cast(step, ctypes.c_void_p).value
+        desc.ctx = ctypes.addressof(ctx)
+        desc.n_in, desc.n_out = n_in, n_out
+        desc.in_ref = ctypes.cast(self._in_ref, _I)
+        desc.in_limit = ctypes.cast(self._in_limit, _D)
+        desc.out_ref = ctypes.cast(self._out_ref, _I)
+        desc.out_int = ctypes.cast(self._out_int, ctypes.POINTER(ctypes.c_ubyte))
+        desc.in_buf = ctypes.cast(self._in, _D)
+        desc.out_buf = ctypes.cast(self.out, _D)
+
+
+def caller(desc: Descriptor, values: list, resources: str | None = None):
+    """`step(t, h) -> bool` calling values_step in this process (True: done in C), for
+    cosim.direct; None without the library."""
+    lib = values_library(resources)
+    if lib is None:
+        return None
+    # PyDLL: the call keeps the GIL (values_step uses the Python API). No argtypes: the
+    # arguments are ctypes objects made once (the two times set per call), which ctypes passes
+    # as they are instead of converting each (fmus.common.native.untyped).
+    fn = ctypes.PyDLL(lib._name, handle=lib._handle).cosim_values_step
+    fn.restype = ctypes.c_int
+    d, v = ctypes.byref(desc), ctypes.py_object(values)
+    t_arg, h_arg = ctypes.c_double(), ctypes.c_double()
+
+    def step(t: float, h: float) -> bool:
+        t_arg.value = t
+        h_arg.value = h
+        return not fn(d, v, t_arg, h_arg)
+
+    return step

@@ -1,0 +1,181 @@
+"""The step in C (docs/fmu_hosts.md, "the step in C"): the FMU's loader runs a whole doStep of
+a model with a compiled step in C (fmus/common/values_step.c and each FMU's C step), and the
+Python model stays the reference. The outputs must be the Python doStep's doubles bit for bit
+(COSIM_STEP_IN_C=0 turns the step in C off), for random inputs and step sizes, through FMU
+states, after a refused input, and over whole runs; and the steps must really have run in C.
+"""
+from __future__ import annotations
+
+import gc
+import math
+import random
+
+import pytest
+
+from fmu_runner import FmuError, open_fmu
+
+
+def slave_of(instance_name: str):
+    """The Python slave behind an FMU instance (fmpy loads pythonfmu into this process)."""
+    found = [o for o in gc.get_objects()
+             if hasattr(o, "_native_desc") and getattr(o, "instance_name", None) == instance_name]
+    assert len(found) == 1, instance_name
+    return found[0]
+
+
+def real_outputs(fmu) -> list[str]:
+    return [n for n, v in fmu.variables.items() if v.causality == "output" and v.type == "Real"]
+
+
+def integer_outputs(fmu) -> list[str]:
+    return [n for n, v in fmu.variables.items()
+            if v.causality == "output" and v.type == "Integer"]
+
+
+# random inputs within the signal contract's ranges (docs/interfaces.md), a step size each
+def motor_inputs(rng):
+    return {"duty": [rng.uniform(-0.1, 1.1) for _ in range(4)],
+            "wind_ned": [rng.uniform(-6, 6) for _ in range(3)],
+            "rho": [rng.uniform(-0.3, 0.3) for _ in range(3)],
+            "omega": [rng.uniform(-3, 3) for _ in range(3)],
+            "effectiveness": [rng.uniform(0.4, 1.0) for _ in range(4)]}
+
+
+def rigid_inputs(rng):
+    return {"thrust": [rng.uniform(0, 9) for _ in range(4)],
+            "motor_torque": [rng.uniform(-0.1, 0.1) for _ in range(4)],
+            "rotor_speed": [rng.uniform(0, 1200) for _ in range(4)],
+            "tau_ext": [rng.uniform(-0.05, 0.05) for _ in range(3)]}
+
+
+def controller_inputs(rng):
+    return {"rho_meas": [rng.uniform(-0.1, 0.1) for _ in range(3)],
+            "omega_meas": [rng.uniform(-1, 1) for _ in range(3)],
+            "euler_ref": [rng.uniform(-0.3, 0.3) for _ in range(3)],
+            "thrust_ref": rng.uniform(5, 25)}
+
+
+CASES = {  # FMU folder: (inputs, start values, steps, step sizes)
+    "motor_prop": (motor_inputs, {}, 300, (1e-3, 5e-4, 2e-3)),
+    "rigid_body": (rigid_inputs, {"initial_omega": [0.5, -0.3, 0.2],
+                                  "eccentric_mass": 0.05}, 300, (1e-3, 5e-4, 3e-3)),
+    # steps of 0.3 and 2.5 samples: holds (no instant in a step) and several samples in one
+    "ftadrc_controller": (controller_inputs, {}, 300, (1e-3, 3e-4, 2.5e-3)),
+    # 4096 samples a block: 0.02 s samples over 100 s cross into the next blocks
+    "dryden_wind": (None, {"sample_time": 0.02, "mean_wind_ned": [2.0, -1.0, 0.0],
+                           "start_time": 0.5, "seed": 11}, 600, (0.05, 0.2, 0.4)),
+}
+
+
+def drive(path, name, folder, seed, env, monkeypatch):
+    """Steps with random inputs and step sizes; every output after every step, and the number
+    of steps the slave ran in C."""
+    make_inputs, start, n, sizes = CASES[folder]
+    monkeypatch.setenv("COSIM_STEP_IN_C", env)       # read by the loader at instantiation
+    rng = random.Random(seed)
+    seen = []
+    with open_fmu(path, name) as fmu:
+        fmu.init(start)
+        names = real_outputs(fmu) + integer_outputs(fmu)
+        t = 0.0
+        for _ in range(n):
+            if make_inputs:
+                fmu.set_vectors({k: v if isinstance(v, list) else [v]
+                                 for k, v in make_inputs(rng).items()})
+            h = rng.choice(sizes)
+            fmu.do_step(t, h)
+            t += h
+            seen.append([fmu.get(x) for x in names])
+        in_c = slave_of(name)._native_desc.steps
+    return seen, in_c
+
+
+@pytest.mark.parametrize("folder", sorted(CASES))
+def test_random_steps_in_c_give_the_python_doubles(fmu_paths, monkeypatch, folder):
+    seen_c, steps_c = drive(fmu_paths[folder], f"c_{folder}", folder, 7, "1", monkeypatch)
+    seen_py, steps_py = drive(fmu_paths[folder], f"py_{folder}", folder, 7, "0", monkeypatch)
+    n = CASES[folder][2]
+    assert steps_py == 0
+    # the wind's first step of each block of samples is Python's (it draws the block)
+    assert steps_c >= n - (5 if folder == "dryden_wind" else 0), (steps_c, n)
+    assert len(seen_c) == n and all(math.isfinite(x) for x in seen_c[-1])
+    assert [list(map(repr, r)) for r in seen_c] == [list(map(repr, r)) for r in seen_py]
+
+
+def test_fmu_state_taken_after_steps_in_c_continues_as_the_first_time(fmu_paths, monkeypatch):
+    """fmi2GetFMUstate after 200 steps in C, 200 more, fmi2SetFMUstate (and through bytes):
+    the same outputs again, bit for bit (FMI 2.0 section 2.1.8), and the steps after a restore
+    run in C too."""
+    monkeypatch.delenv("COSIM_STEP_IN_C", raising=False)
+    rng = random.Random(3)
+    inputs = [rigid_inputs(rng) for _ in range(200)]
+    with open_fmu(fmu_paths["rigid_body"], "state_rb") as fmu:
+        fmu.init({"initial_omega": [0.4, 0.1, -0.2]})
+        names = real_outputs(fmu)
+
+        def run(t):
+            out = []
+            for u in inputs:
+                fmu.set_vectors(u)
+                fmu.do_step(t, 1e-3)
+                t += 1e-3
+                out.append([fmu.get(x) for x in names])
+            return out
+
+        run(0.0)
+        state = fmu.fmu.getFMUstate()
+        first = run(0.2)
+        slave = slave_of("state_rb")
+        before = slave._native_desc.steps
+        assert before == 400
+        for s in (state, fmu.fmu.deSerializeFMUstate(fmu.fmu.serializeFMUstate(state))):
+            fmu.fmu.setFMUstate(s)
+            assert run(0.2) == first
+        assert slave._native_desc.steps == before + 400
+
+
+def test_a_refused_input_leaves_the_step_in_c_where_it_was(fmu_paths, monkeypatch):
+    """A NaN thrust: the C step declines, the Python doStep refuses it with its message
+    (fmi2Discard, the state untouched); then the run goes on in C as if the bad step had not
+    been tried."""
+    monkeypatch.delenv("COSIM_STEP_IN_C", raising=False)
+    u = {"thrust": [4.0, 4.2, 3.9, 4.1], "motor_torque": [0.01, -0.01, 0.01, -0.01],
+         "rotor_speed": [600.0, 610.0, 590.0, 605.0], "tau_ext": [0.0, 0.0, 0.0]}
+    runs = {}
+    for label, bad in (("clean", False), ("refused", True)):
+        with open_fmu(fmu_paths["rigid_body"], f"nan_{label}") as fmu:
+            fmu.init({})
+            fmu.set_vectors(u)
+            fmu.step(1e-3, 50)
+            if bad:
+                fmu.set("thrust[2]", math.nan)
+                with pytest.raises(FmuError, match=r"thrust\[2\] = nan N at t = 0\.05 s"):
+                    fmu.do_step(0.05, 1e-3)
+                fmu.set_vectors(u)
+            fmu.step(1e-3, 50)
+            runs[label] = [fmu.get(x) for x in real_outputs(fmu)]
+            assert slave_of(f"nan_{label}")._native_desc.steps == 100
+    assert runs["refused"] == runs["clean"]
+
+
+@pytest.mark.parametrize("scenario, case, stop", [("wind_damaged_prop", "ftadrc", 2.0),
+                                                  ("motor_fault", "adrc_tuned", 7.0),
+                                                  ("paper_simulation_imu", "adrc", 1.0)])
+def test_whole_runs_are_identical_with_and_without_the_step_in_c(
+        tmp_path, fmu_paths, monkeypatch, scenario, case, stop):
+    """results.csv byte for byte with the step in C and with COSIM_STEP_IN_C=0: wind from the
+    start on a damaged propeller; a motor failure at its event time (6.4 s); the ImuAhrs FMU
+    (no step in C) between the rigid body and the controller."""
+    from cosim import scenario as scenario_mod
+    from cosim.master import run_case
+    from cosim.runner import prepare
+    fmu_dir = next(iter(fmu_paths.values())).parent
+    resolved, files = prepare(scenario_mod.load(scenario_mod.resolve_path(scenario)), fmu_dir)
+    text = {}
+    for env in ("1", "0"):
+        monkeypatch.setenv("COSIM_STEP_IN_C", env)
+        out = run_case(resolved, case, files, tmp_path / env, stop_time=stop)
+        assert out.ok, out.message
+        text[env] = (out.case_dir / "results.csv").read_text()
+    assert len(text["1"].splitlines()) == round(stop / 1e-3) + 2
+    assert text["1"] == text["0"]
