@@ -15,6 +15,7 @@ pythonfmu's C++ wrapper and its per-call Python lists, and fmpy.
 """
 from __future__ import annotations
 
+import ctypes
 import importlib
 import os
 from dataclasses import dataclass
@@ -131,11 +132,16 @@ class DirectInstance(InstanceBase):
                     return pick(values)
         do_step = slave.do_step
         in_c = self._step_in_c()
-        if in_c is not None:
+        if in_c is not None:      # one Python frame per step: the C call inlined here
+            values_step, (desc, vals), t_arg, h_arg = in_c
+
             def step(t: float, h: float) -> None:
-                self.time = t
-                if not in_c(t, h) and not do_step(t, h):
-                    self._raise("fmi2DoStep", 2)
+                t_arg.value = t
+                h_arg.value = h
+                if values_step(desc, vals, t_arg, h_arg):     # for the Python step
+                    self.time = t
+                    if not do_step(t, h):
+                        self._raise("fmi2DoStep", 2)
                 self.time = t + h
         else:
             def step(t: float, h: float) -> None:
@@ -151,14 +157,22 @@ class DirectInstance(InstanceBase):
         it, or None (no compiled step; or COSIM_STEP_IN_C=0 or COSIM_FMU_FAST=0, which turn it
         off there too)."""
         desc = getattr(self.slave, "_native_desc", None)
-        if desc is None or "0" in (os.environ.get("COSIM_STEP_IN_C"),
-                                   os.environ.get("COSIM_FMU_FAST")):
-            return None
+        if desc is None or not desc.values_step or "0" in (os.environ.get("COSIM_STEP_IN_C"),
+                                                           os.environ.get("COSIM_FMU_FAST")):
+            return None         # (values_step is set when the slave's model attaches a C step)
         from fmus.common import native_step
-        call = native_step.caller(desc, self.values, self.slave.resources)
+        call = native_step.in_process_call(desc, self.values, self.slave.resources)
         if call is not None:
             desc.host = 1
         return call
+
+    def c_step_parts(self):
+        """`(descriptor address, values_step address, values)` for one C call per tick of the
+        instances with a step in C (cosim/direct_tick.py), or None (as `_step_in_c`)."""
+        if self._step_in_c() is None:
+            return None
+        desc = self.slave._native_desc
+        return ctypes.addressof(desc), desc.values_step, self.values
 
     # -- life cycle ---------------------------------------------------------------------------
     def initialize(self, start_time: float, parameters: dict | None = None,

@@ -18,7 +18,7 @@ from operator import itemgetter
 from pathlib import Path
 from typing import Callable
 
-from cosim import run_folder
+from cosim import direct_tick, run_folder
 from cosim.fmu_instance import FmuError, FmuInstance
 from cosim.interrupt import deferred_interrupt
 from cosim.results import CsvRecorder, versions, write_json
@@ -331,6 +331,11 @@ def run_case(resolved: Resolved, case_name: str, fmu_files: dict[str, Path], out
             event_margin = _TICK_TOLERANCE * system.base
             next_event = events[0].time if events else math.inf
             plan = [_plan(w, system.blocks[w.inst.name], jacobi) for w in system.wired]
+            # in process, consecutive instances with a step in C become one entry stepped by
+            # one C call (cosim/direct_tick.py)
+            plan = direct_tick.fuse(plan, [(w.inst, _input_pairs(w, jacobi), w.out_refs,
+                                            w.out_discrete) for w in system.wired],
+                                    inputs, signals)
             write_row = recorder.write_row
             for k in range(n_ticks):
                 if stop_flag.requested:
@@ -410,14 +415,18 @@ def _picker(indices: list[int]) -> Callable[[list], tuple]:
     return lambda values: ()
 
 
+def _input_pairs(w: _Wired, jacobi: bool) -> list[tuple[int, int]]:
+    """`(value reference, slot)` of each input, in value-reference order (connected and
+    referenced together): the slot in the signal table, or under Jacobi in the held values."""
+    if jacobi:
+        return sorted(zip(w.in_refs, w.in_held))
+    return sorted(zip(w.in_refs + w.ref_refs, w.in_sources + w.ref_slots))
+
+
 def _plan(w: _Wired, block: tuple[int, int], jacobi: bool = False) -> tuple:
     """What the loop needs of one instance, with its FMI calls bound (arrays allocated once).
-    Inputs are set in value-reference order (connected and referenced together); `gather`
-    picks them from the signal table, or under Jacobi from the held values."""
-    if jacobi:
-        pairs = sorted(zip(w.in_refs, w.in_held))
-    else:
-        pairs = sorted(zip(w.in_refs + w.ref_refs, w.in_sources + w.ref_slots))
+    Inputs are set in value-reference order; `gather` picks them (`_input_pairs`)."""
+    pairs = _input_pairs(w, jacobi)
     put, step, get = w.inst.bind([r for r, _ in pairs], w.out_refs)
     gather = _picker([s for _, s in pairs]) if pairs else None
     read_discrete = None

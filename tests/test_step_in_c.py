@@ -179,3 +179,52 @@ def test_whole_runs_are_identical_with_and_without_the_step_in_c(
         text[env] = (out.case_dir / "results.csv").read_text()
     assert len(text["1"].splitlines()) == round(stop / 1e-3) + 2
     assert text["1"] == text["0"]
+
+
+@pytest.mark.parametrize("scenario, case, stop, scheme", [
+    ("paper_simulation", "ftadrc", 1.0, "gauss-seidel"),
+    ("paper_simulation_imu", "adrc", 1.0, "gauss-seidel"),   # ImuAhrs in Python in between
+    ("motor_fault", "ftadrc", 7.0, "jacobi")])                # events in the Signals FMU
+def test_in_process_one_c_call_per_tick_gives_the_fmi_results(
+        tmp_path, fmu_paths, monkeypatch, scenario, case, stop, scheme):
+    """In process (cosim.direct), consecutive instances with a step in C are stepped by one C
+    call (cosim/direct_tick.py): results.csv byte for byte that of the FMI path and of the
+    Python loop with COSIM_STEP_IN_C=0, under both schemes; the rigid body's steps all ran in
+    C."""
+    from cosim import direct, direct_tick
+    from cosim import scenario as scenario_mod
+    from cosim.master import run_case
+    from cosim.runner import RunOptions, case_system, prepare
+    fmu_dir = next(iter(fmu_paths.values())).parent
+    resolved, files = prepare(scenario_mod.load(scenario_mod.resolve_path(scenario)), fmu_dir)
+    system, files, overrides, seed = case_system(resolved, files, case,
+                                                 RunOptions(scheme=scheme, fmu_dir=fmu_dir))
+    made = []
+
+    def factory(instance, path):
+        made.append(direct.direct_factory()(instance, path))
+        return made[-1]
+
+    grouped = []          # (plan entries, after grouping)
+    fuse = direct_tick.fuse
+
+    def counted_fuse(plan, *args):
+        fused = fuse(plan, *args)
+        grouped.append((len(plan), len(fused)))
+        return fused
+
+    monkeypatch.setattr(direct_tick, "fuse", counted_fuse)
+    text = {}
+    for label, env, make in (("fused", "1", factory), ("python", "0", direct.direct_factory()),
+                             ("fmi", "1", None)):
+        monkeypatch.setenv("COSIM_STEP_IN_C", env)
+        out = run_case(system, case, files, tmp_path / label, overrides=overrides,
+                       stop_time=stop, seed=seed, scheme=scheme, instance_factory=make)
+        assert out.ok, out.message
+        text[label] = (out.case_dir / "results.csv").read_text()
+        if label == "fused":
+            rigid = next(m for m in made if m.model_name == "RigidBody")
+            assert rigid.slave._native_desc.steps == round(stop / 1e-3)
+    assert grouped[0][1] < grouped[0][0]           # some instances were grouped
+    assert len(text["fused"].splitlines()) == round(stop / 1e-3) + 2
+    assert text["fused"] == text["python"] == text["fmi"]

@@ -66,23 +66,18 @@ class Attached:
         desc.out_buf = ctypes.cast(self.out, _D)
 
 
-def caller(desc: Descriptor, values: list, resources: str | None = None):
-    """`step(t, h) -> bool` calling values_step in this process (True: done in C), for
-    cosim.direct; None without the library."""
+def in_process_call(desc: Descriptor, values: list, resources: str | None = None):
+    """`(values_step, arguments, t, h)` to call values_step in this process (cosim.direct):
+    set `t.value` and `h.value`, then `values_step(*arguments, t, h)` returns 0 if the step was
+    done in C. None without the library.
+
+    A PyDLL function: the call keeps the GIL (values_step uses the Python API). No argtypes:
+    the arguments are ctypes objects made once, which ctypes passes as they are instead of
+    converting each per call (fmus.common.native.untyped)."""
     lib = values_library(resources)
     if lib is None:
         return None
-    # PyDLL: the call keeps the GIL (values_step uses the Python API). No argtypes: the
-    # arguments are ctypes objects made once (the two times set per call), which ctypes passes
-    # as they are instead of converting each (fmus.common.native.untyped).
     fn = ctypes.PyDLL(lib._name, handle=lib._handle).cosim_values_step
     fn.restype = ctypes.c_int
-    d, v = ctypes.byref(desc), ctypes.py_object(values)
-    t_arg, h_arg = ctypes.c_double(), ctypes.c_double()
-
-    def step(t: float, h: float) -> bool:
-        t_arg.value = t
-        h_arg.value = h
-        return not fn(d, v, t_arg, h_arg)
-
-    return step
+    return fn, (ctypes.byref(desc), ctypes.py_object(values)), ctypes.c_double(), \
+        ctypes.c_double()
