@@ -32,7 +32,7 @@ def integer_outputs(fmu) -> list[str]:
             if v.causality == "output" and v.type == "Integer"]
 
 
-# random inputs within the signal contract's ranges (docs/interfaces.md), a step size each
+# random inputs over flight-like ranges (within every input limit), and a step size each
 def motor_inputs(rng):
     return {"duty": [rng.uniform(-0.1, 1.1) for _ in range(4)],
             "wind_ned": [rng.uniform(-6, 6) for _ in range(3)],
