@@ -16,10 +16,12 @@ of several runs is shown. Sections:
    is the ratio of the two loop times, FMI's cost per tick their difference. "case" times
    include loading and initialising the FMUs; "loop" times are the stepping loop alone (from the first step to the last row written).
    Then the same with rows recorded every 10 ms (`bench/paper_simulation_record_10ms.toml`),
-   to show what formatting 57 floats per 1 ms row costs. 1b: the compiled steps against the
-   Python models (COSIM_NATIVE=0), both paths, interleaved run by run. 1c: the FMU loader's
-   fmi2GetReal / fmi2SetReal in C against pythonfmu's own (COSIM_FMU_FAST=0), FMI path. 1d: the
-   floor, the same call pattern on FMUs whose step does nothing (bench/bench_floor.py).
+   to show what writing 57 floats per 1 ms row costs (bench/bench_results.py takes a row
+   apart). 1b: the compiled steps against the Python models (COSIM_NATIVE=0), both paths,
+   interleaved run by run. 1c: the FMU loader's fmi2GetReal / fmi2SetReal in C against
+   pythonfmu's own (COSIM_FMU_FAST=0, which turns the step in C off too), FMI path. 1d: the
+   floor, the same call pattern on FMUs whose step does nothing (bench/bench_floor.py). 1e: the
+   step in C (docs/fmu_hosts.md) against the Python doStep (COSIM_STEP_IN_C=0), both paths.
 2. Where a step's time goes (one instrumented 10 s run per path): microseconds per 1 ms tick in
    each FMU's fmi2SetReal / fmi2DoStep / fmi2GetReal as the master calls them, the CSV row,
    and the rest of the loop. The timers add about 0.1 us per call.
@@ -104,40 +106,39 @@ def bench_rtf(fmu_dir: Path, stop: float, reps: int, scenario=SCENARIO) -> dict:
     return out
 
 
-def bench_compiled_ab(fmu_dir: Path, stop: float, reps: int) -> dict:
-    """The compiled steps against the Python models (COSIM_NATIVE=0, read by each FMU when it
-    initialises), interleaved run by run in this process, through FMI and direct: best loop
-    wall and CPU time of each."""
+def bench_env_ab(fmu_dir: Path, stop: float, reps: int, variable: str,
+                 labels: dict[str, str], paths: tuple[str, ...] = ("fmi", "direct")) -> dict:
+    """`variable` in the environment set to each key of `labels` in turn (read by the FMUs or
+    their loader when a run starts), interleaved run by run in this process, through each of
+    `paths`: `{"<label> <path>": best loop wall and CPU time}`."""
     from cosim.direct import direct_factory
     resolved, files = prepared(fmu_dir)
+    factories = {"fmi": None, "direct": direct_factory()}
     runs: dict = defaultdict(list)
     # patch.dict puts os.environ back as it was, whatever happens inside
     with mock.patch.dict(os.environ), tempfile.TemporaryDirectory(prefix="bench_ab_") as tmp:
         for r in range(reps):
-            for native in ("1", "0"):
-                os.environ["COSIM_NATIVE"] = native
-                for label, factory in (("fmi", None), ("direct", direct_factory())):
-                    runs[native, label].append(timed_case(
-                        resolved, files, Path(tmp) / f"{native}{label}{r}", stop, factory))
-    return {f"{'compiled' if k[0] == '1' else 'python'} {k[1]}":
+            for value in labels:
+                os.environ[variable] = value
+                for path in paths:
+                    runs[value, path].append(timed_case(
+                        resolved, files, Path(tmp) / f"{value}{path}{r}", stop, factories[path]))
+    return {f"{labels[value]} {path}":
             {key: min(r[key] for r in rs) for key in ("loop", "cpu")} | {"stop": stop}
-            for k, rs in runs.items()}
+            for (value, path), rs in runs.items()}
 
 
-def bench_fast_values_ab(fmu_dir: Path, stop: float, reps: int) -> dict:
-    """The loader's values in C (cosim/fmu_loader.c) against pythonfmu's own fmi2GetReal /
-    fmi2SetReal (COSIM_FMU_FAST=0, read by the loader when each FMU is instantiated), FMI path,
-    interleaved run by run: best loop wall and CPU time of each."""
-    resolved, files = prepared(fmu_dir)
-    runs: dict = defaultdict(list)
-    with mock.patch.dict(os.environ), tempfile.TemporaryDirectory(prefix="bench_fast_") as tmp:
-        for r in range(reps):
-            for fast in ("1", "0"):
-                os.environ["COSIM_FMU_FAST"] = fast
-                runs[fast].append(timed_case(resolved, files, Path(tmp) / f"{fast}{r}", stop))
-    return {("values in C" if k == "1" else "pythonfmu get/set"):
-            {key: min(r[key] for r in rs) for key in ("loop", "cpu")} | {"stop": stop}
-            for k, rs in runs.items()}
+AB_BENCHES = {  # section: (title, variable, {value: label}, paths)
+    "1b": ("Compiled steps (motor, rigid body, controller) vs the Python models "
+           "(COSIM_NATIVE=0)", "COSIM_NATIVE", {"1": "compiled", "0": "python"},
+           ("fmi", "direct")),
+    "1c": ("fmi2GetReal / fmi2SetReal: the loader's values in C vs pythonfmu's own "
+           "(COSIM_FMU_FAST=0, which also turns the step in C off)", "COSIM_FMU_FAST",
+           {"1": "values+step in C", "0": "pythonfmu get/set"}, ("fmi",)),
+    "1e": ("The step in C (the loader's doStep; in process one C call for the four) vs the "
+           "Python doStep with the compiled kernels (COSIM_STEP_IN_C=0)", "COSIM_STEP_IN_C",
+           {"1": "step in C", "0": "python doStep"}, ("fmi", "direct")),
+}
 
 
 def bench_floor_lines(fmu_dir: Path, quick: bool) -> list[str]:
@@ -339,8 +340,8 @@ def bench_c_controller(stop: float, fmu_dir: Path) -> list[str]:
     return run.stdout.rstrip().splitlines()
 
 
-def report(rtf, attribution, fmu_rows, memory, rtf_10ms=None, c_lines=None, ab=None,
-           fast_ab=None, floor=None) -> str:
+def report(rtf, attribution, fmu_rows, memory, rtf_10ms=None, c_lines=None, abs_=None,
+           floor=None) -> str:
     lines = []
     add = lines.append
     if rtf:
@@ -380,31 +381,23 @@ def report(rtf, attribution, fmu_rows, memory, rtf_10ms=None, c_lines=None, ab=N
         add(f"- results.csv of both paths identical byte for byte: {rtf['identical']}"
             + (f" (10 ms variant: {rtf_10ms['identical']})" if rtf_10ms else ""))
         add("")
-    if ab:
-        add("## 1b. Compiled steps (motor, rigid body, controller) vs the Python models "
-            "(COSIM_NATIVE=0), interleaved, best of each")
+    for section in ("1b", "1c", "1d", "1e"):
+        if section == "1d" and floor:
+            add("## 1d. The floor: the same call pattern on no-op FMUs (bench/bench_floor.py)")
+            add("")
+            lines.extend(line for line in floor if not line.startswith("# "))
+            add("")
+        results = (abs_ or {}).get(section)
+        if not results:
+            continue
+        add(f"## {section}. {AB_BENCHES[section][0]}, interleaved, best of each")
         add("")
-        add("| path | steps | real-time factor (loop) | us per tick (wall) | loop CPU, s |")
+        add("| path | variant | real-time factor (loop) | us per tick (wall) | loop CPU, s |")
         add("|---|---|---|---|---|")
-        for key, r in ab.items():
-            path, steps = key.split()[1], key.split()[0]
-            add(f"| {path} | {steps} | {r['stop'] / r['loop']:.2f} | "
+        for key, r in results.items():
+            variant, path = key.rsplit(" ", 1)
+            add(f"| {path} | {variant} | {r['stop'] / r['loop']:.2f} | "
                 f"{r['loop'] / r['stop'] * 1e3:.1f} | {r['cpu']:.2f} |")
-        add("")
-    if fast_ab:
-        add("## 1c. fmi2GetReal / fmi2SetReal: the loader's values in C vs pythonfmu's own "
-            "(COSIM_FMU_FAST=0), FMI path, interleaved, best of each")
-        add("")
-        add("| get / set | real-time factor (loop) | us per tick (wall) | loop CPU, s |")
-        add("|---|---|---|---|")
-        for key, r in fast_ab.items():
-            add(f"| {key} | {r['stop'] / r['loop']:.2f} | {r['loop'] / r['stop'] * 1e3:.1f} | "
-                f"{r['cpu']:.2f} |")
-        add("")
-    if floor:
-        add("## 1d. The floor: the same call pattern on no-op FMUs (bench/bench_floor.py)")
-        add("")
-        lines.extend(line for line in floor if not line.startswith("# "))
         add("")
     if attribution:
         add("## 2. Microseconds per 1 ms tick, by call (instrumented 10 s runs)")
@@ -490,10 +483,10 @@ def main(argv=None) -> None:
     print(f"[1/4] real-time factor, {reps} x {stop:g} s per path ...", file=sys.stderr)
     rtf = bench_rtf(fmu_dir, stop, reps)
     rtf_10ms = bench_rtf(fmu_dir, stop, max(1, reps - 1), RECORD_10MS)
-    print("[1b/4] compiled steps vs Python ...", file=sys.stderr)
-    ab = bench_compiled_ab(fmu_dir, stop, max(1, reps - 2))
-    print("[1c/4] values in C vs pythonfmu's get/set ...", file=sys.stderr)
-    fast_ab = bench_fast_values_ab(fmu_dir, stop, max(1, reps - 2))
+    abs_ = {}
+    for section, (title, variable, labels, paths) in AB_BENCHES.items():
+        print(f"[{section}/4] {variable} ...", file=sys.stderr)
+        abs_[section] = bench_env_ab(fmu_dir, stop, max(1, reps - 2), variable, labels, paths)
     print("[1d/4] floor (no-op FMUs) ...", file=sys.stderr)
     floor = bench_floor_lines(fmu_dir, args.quick)
     print("[2/4] attribution ...", file=sys.stderr)
@@ -515,10 +508,10 @@ def main(argv=None) -> None:
     print(f"# Benchmarks ({platform.python_version()}, {os.cpu_count()} CPUs, "
           f"{time.perf_counter() - started:.0f} s)\n")
     print(f"load average at the end: {os.getloadavg()[0]:.1f}\n")
-    print(report(rtf, attribution, fmu_rows, memory, rtf_10ms, c_lines, ab, fast_ab, floor))
+    print(report(rtf, attribution, fmu_rows, memory, rtf_10ms, c_lines, abs_, floor))
     if args.json:
-        data = {"rtf": rtf, "rtf_record_10ms": rtf_10ms, "compiled_vs_python": ab,
-                "values_in_c_vs_pythonfmu": fast_ab, "floor": floor, "attribution": {k: {" ".join(kk): vv for kk, vv in v.items()}
+        data = {"rtf": rtf, "rtf_record_10ms": rtf_10ms,
+                "env_ab": {AB_BENCHES[k][1]: v for k, v in abs_.items()}, "floor": floor, "attribution": {k: {" ".join(kk): vv for kk, vv in v.items()}
                                             for k, v in attribution.items()},
                 "fmus": fmu_rows, "memory": memory}
         Path(args.json).write_text(json.dumps(data, indent=1) + "\n")
