@@ -12,6 +12,7 @@ import random
 
 import pytest
 
+from cosim.scenario import shipped_names
 from fmu_runner import FmuError, open_fmu
 
 
@@ -55,22 +56,30 @@ def controller_inputs(rng):
             "thrust_ref": rng.uniform(5, 25)}
 
 
-CASES = {  # FMU folder: (inputs, start values, steps, step sizes)
-    "motor_prop": (motor_inputs, {}, 300, (1e-3, 5e-4, 2e-3)),
-    "rigid_body": (rigid_inputs, {"initial_omega": [0.5, -0.3, 0.2],
-                                  "eccentric_mass": 0.05}, 300, (1e-3, 5e-4, 3e-3)),
+CASES = {  # label: (FMU folder, inputs, start values, steps, step sizes)
+    "motor_prop": ("motor_prop", motor_inputs, {}, 300, (1e-3, 5e-4, 2e-3)),
+    "rigid_body": ("rigid_body", rigid_inputs, {"initial_omega": [0.5, -0.3, 0.2],
+                                                "eccentric_mass": 0.05}, 300, (1e-3, 5e-4, 3e-3)),
+    # sensor noise: 1024 samples a block of errors; 0.25 ms samples cross into later blocks,
+    # a 0.3 s step skips one
+    "rigid_body_noisy": ("rigid_body", rigid_inputs, {
+        "attitude_noise_std": 2e-3, "rate_noise_std": 5e-3, "rate_bias": [0.01, 0.0, -0.02],
+        "sensor_sample_time": 2.5e-4, "seed": 4}, 600, (1e-3, 5e-4, 3e-3, 0.3)),
     # steps of 0.3 and 2.5 samples: holds (no instant in a step) and several samples in one
-    "ftadrc_controller": (controller_inputs, {}, 300, (1e-3, 3e-4, 2.5e-3)),
+    "ftadrc_controller": ("ftadrc_controller", controller_inputs, {}, 300, (1e-3, 3e-4, 2.5e-3)),
     # 4096 samples a block: 0.02 s samples over 100 s cross into the next blocks
-    "dryden_wind": (None, {"sample_time": 0.02, "mean_wind_ned": [2.0, -1.0, 0.0],
-                           "start_time": 0.5, "seed": 11}, 600, (0.05, 0.2, 0.4)),
+    "dryden_wind": ("dryden_wind", None, {"sample_time": 0.02, "mean_wind_ned": [2.0, -1.0, 0.0],
+                                          "start_time": 0.5, "seed": 11}, 600, (0.05, 0.2, 0.4)),
 }
+# steps the Python doStep takes: one per step into a new block of samples (the wind: about 100
+# s in 82 s blocks; the sensors: about 45 s in 0.256 s blocks, i.e. some 180)
+PYTHON_STEPS = {"dryden_wind": 5, "rigid_body_noisy": 200}
 
 
-def drive(path, name, folder, seed, env, monkeypatch):
+def drive(path, name, label, seed, env, monkeypatch):
     """Steps with random inputs and step sizes; every output after every step, and the number
     of steps the slave ran in C."""
-    make_inputs, start, n, sizes = CASES[folder]
+    _, make_inputs, start, n, sizes = CASES[label]
     monkeypatch.setenv("COSIM_STEP_IN_C", env)       # read by the loader at instantiation
     rng = random.Random(seed)
     seen = []
@@ -90,14 +99,15 @@ def drive(path, name, folder, seed, env, monkeypatch):
     return seen, in_c
 
 
-@pytest.mark.parametrize("folder", sorted(CASES))
-def test_random_steps_in_c_give_the_python_doubles(fmu_paths, monkeypatch, folder):
-    seen_c, steps_c = drive(fmu_paths[folder], f"c_{folder}", folder, 7, "1", monkeypatch)
-    seen_py, steps_py = drive(fmu_paths[folder], f"py_{folder}", folder, 7, "0", monkeypatch)
-    n = CASES[folder][2]
+@pytest.mark.parametrize("label", sorted(CASES))
+def test_random_steps_in_c_give_the_python_doubles(fmu_paths, monkeypatch, label):
+    path = fmu_paths[CASES[label][0]]
+    seen_c, steps_c = drive(path, f"c_{label}", label, 7, "1", monkeypatch)
+    seen_py, steps_py = drive(path, f"py_{label}", label, 7, "0", monkeypatch)
+    n = CASES[label][3]
     assert steps_py == 0
-    # the wind's first step of each block of samples is Python's (it draws the block)
-    assert steps_c >= n - (5 if folder == "dryden_wind" else 0), (steps_c, n)
+    # the first step in each new block of samples is Python's (numpy draws the block)
+    assert n - PYTHON_STEPS.get(label, 0) <= steps_c < n + 1, (steps_c, n)
     assert len(seen_c) == n and all(math.isfinite(x) for x in seen_c[-1])
     assert [list(map(repr, r)) for r in seen_c] == [list(map(repr, r)) for r in seen_py]
 
@@ -158,14 +168,17 @@ def test_a_refused_input_leaves_the_step_in_c_where_it_was(fmu_paths, monkeypatc
     assert runs["refused"] == runs["clean"]
 
 
-@pytest.mark.parametrize("scenario, case, stop", [("wind_damaged_prop", "ftadrc", 2.0),
-                                                  ("motor_fault", "adrc_tuned", 7.0),
-                                                  ("paper_simulation_imu", "adrc", 1.0)])
+NOISE = {"rigid_body.attitude_noise_std": 1e-3, "rigid_body.rate_noise_std": 5e-3}
+
+
+@pytest.mark.parametrize("scenario, case, stop, overrides", [
+    ("wind_damaged_prop", "ftadrc", 2.0, None), ("motor_fault", "adrc_tuned", 7.0, None),
+    ("paper_simulation_imu", "adrc", 1.0, None), ("paper_simulation", "ftadrc_tuned", 2.0, NOISE)])
 def test_whole_runs_are_identical_with_and_without_the_step_in_c(
-        tmp_path, fmu_paths, monkeypatch, scenario, case, stop):
+        tmp_path, fmu_paths, monkeypatch, scenario, case, stop, overrides):
     """results.csv byte for byte with the step in C and with COSIM_STEP_IN_C=0: wind from the
     start on a damaged propeller; a motor failure at its event time (6.4 s); the ImuAhrs FMU
-    (no step in C) between the rigid body and the controller."""
+    (no step in C) between the rigid body and the controller; sensor noise (1 ms samples)."""
     from cosim import scenario as scenario_mod
     from cosim.master import run_case
     from cosim.runner import prepare
@@ -174,7 +187,8 @@ def test_whole_runs_are_identical_with_and_without_the_step_in_c(
     text = {}
     for env in ("1", "0"):
         monkeypatch.setenv("COSIM_STEP_IN_C", env)
-        out = run_case(resolved, case, files, tmp_path / env, stop_time=stop)
+        out = run_case(resolved, case, files, tmp_path / env, overrides=overrides,
+                       stop_time=stop)
         assert out.ok, out.message
         text[env] = (out.case_dir / "results.csv").read_text()
     assert len(text["1"].splitlines()) == round(stop / 1e-3) + 2
@@ -228,3 +242,27 @@ def test_in_process_one_c_call_per_tick_gives_the_fmi_results(
     assert grouped[0][1] < grouped[0][0]           # some instances were grouped
     assert len(text["fused"].splitlines()) == round(stop / 1e-3) + 2
     assert text["fused"] == text["python"] == text["fmi"]
+
+
+@pytest.mark.parametrize("scenario", shipped_names())
+def test_every_shipped_scenario_is_the_same_without_compiled_steps(
+        tmp_path, fmu_paths, monkeypatch, scenario):
+    """0.5 s of each shipped scenario's first case: results.csv byte for byte with the
+    compiled steps and the step in C (the default) and with COSIM_NATIVE=0 (the Python models
+    alone). Full-length runs of every case: the README's speed section."""
+    from cosim import scenario as scenario_mod
+    from cosim.master import run_case
+    from cosim.runner import prepare
+    fmu_dir = next(iter(fmu_paths.values())).parent
+    sc = scenario_mod.load(scenario_mod.resolve_path(scenario))
+    resolved, files = prepare(sc, fmu_dir)
+    case = sc.cases[0].name
+    monkeypatch.delenv("COSIM_STEP_IN_C", raising=False)
+    text = {}
+    for env in ("1", "0"):
+        monkeypatch.setenv("COSIM_NATIVE", env)
+        out = run_case(resolved, case, files, tmp_path / env, stop_time=0.5)
+        assert out.ok, out.message
+        text[env] = (out.case_dir / "results.csv").read_text()
+    assert len(text["1"].splitlines()) == 502
+    assert text["1"] == text["0"]

@@ -194,16 +194,47 @@ int rigid_body_step(const double *p, double h, const double *in, int has_inputs,
 }
 
 /* The FMU's doStep in C (docs/fmu_hosts.md, "the step in C"; fmus/common/values_step.c calls
- * it): rigid_body_step with the inputs given, then the outputs as the FMU publishes them
- * without sensor noise: RigidBodyModel._update_specific_force and Sensor.measure (rho_meas =
- * rho, omega_meas = omega + bias). */
+ * it): rigid_body_step with the inputs given, then the outputs as the FMU publishes them:
+ * RigidBodyModel._update_specific_force and sensors.Sensor.measure, whose errors come from the
+ * block of samples the Python sensor worked out (a sample beyond it: the Python step). */
 typedef struct {
     const double *p;
     double x[6], held[4];
     double time;             /* RigidBodyModel.time, accumulated as there */
     double out[15];          /* rigid_body_step's */
-    double imu[3], gravity, bias[3];
+    double imu[3], gravity;
+    /* the sensors: without noise, the error is (0, 0, 0) and the bias, held */
+    int noisy;
+    double start, sample_time, tolerance;   /* Sensor.start_time, sensor_sample_time, _EPS */
+    long block_size, block, k;   /* the block in drho / domega; the held sample (-1: none) */
+    const double *drho, *domega;  /* 3 per sample of the block */
+    double cur_drho[3], cur_domega[3];   /* the held sample's error */
 } rigid_body_fmu;
+
+/* sensors.compose: the MRP of R(a) R(b), the same arithmetic. */
+static void compose(const double a[3], const double b[3], double out[3])
+{
+    double a1 = a[0], a2 = a[1], a3 = a[2], b1 = b[0], b2 = b[1], b3 = b[2];
+    double sa = a1 * a1 + a2 * a2 + a3 * a3;
+    double sb = b1 * b1 + b2 * b2 + b3 * b3;
+    double den = 1.0 + sa * sb - 2.0 * (a1 * b1 + a2 * b2 + a3 * b3);
+    double ca = 1.0 - sb, cb = 1.0 - sa;
+    out[0] = (ca * a1 + cb * b1 - 2.0 * (a2 * b3 - a3 * b2)) / den;
+    out[1] = (ca * a2 + cb * b2 - 2.0 * (a3 * b1 - a1 * b3)) / den;
+    out[2] = (ca * a3 + cb * b3 - 2.0 * (a1 * b2 - a2 * b1)) / den;
+}
+
+/* Sensor.measure of the attitude at the held sample: on the short set. */
+static void measure_attitude(const rigid_body_fmu *b, double r[3])
+{
+    compose(b->cur_drho, b->x, r);
+    double s = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+    if (s > 1.0) {
+        r[0] = -r[0] / s;
+        r[1] = -r[1] / s;
+        r[2] = -r[2] / s;
+    }
+}
 
 static void specific_force(const rigid_body_fmu *b, double f[3])
 {
@@ -228,10 +259,28 @@ int rigid_body_fmu_step(void *ctx, double t, double h, const double *in, double 
 {
     rigid_body_fmu *b = ctx;
     double scratch[6];
-    (void)t;
-    if (!isfinite(h) || rigid_body_step(b->p, h, in, 1, b->held, b->x, b->out, scratch))
+    long k = -1;
+    if (!isfinite(h))
+        return -1;
+    if (b->noisy) {          /* Sensor._advance_to(t + h): the sample must be in the block */
+        double x = floor((t + h - b->start) / b->sample_time + b->tolerance);
+        if (!(x < 1e15))
+            return -1;
+        k = (long)x;
+        if (k > b->k && k / b->block_size != b->block)
+            return -1;
+    }
+    if (rigid_body_step(b->p, h, in, 1, b->held, b->x, b->out, scratch))
         return -1;
     b->time += h;
+    if (k > b->k) {
+        long i = k % b->block_size;
+        for (int j = 0; j < 3; j++) {
+            b->cur_drho[j] = b->drho[3 * i + j];
+            b->cur_domega[j] = b->domega[3 * i + j];
+        }
+        b->k = k;
+    }
     for (int i = 0; i < 3; i++) {
         o[i] = b->x[i];
         o[3 + i] = b->x[3 + i];
@@ -240,8 +289,10 @@ int rigid_body_fmu_step(void *ctx, double t, double h, const double *in, double 
         o[12 + i] = b->out[O_RHO_DDOT + i];
         o[15 + i] = b->out[O_TAU_BODY + i];
         o[18 + i] = b->x[i];
-        o[21 + i] = b->x[3 + i] + b->bias[i];
+        o[21 + i] = b->x[3 + i] + b->cur_domega[i];
     }
+    if (b->noisy)
+        measure_attitude(b, o + 18);
     specific_force(b, o + 24);
     return 0;
 }

@@ -53,10 +53,10 @@ class RigidBody(TableSlave):
         v = self.values
         self.model.set_inputs(*(v[s] for s in self._in))
         self.publish(self.start_time)
-        if self.model.native and not self.sensor.noisy:   # the whole doStep in C
-            p = self.model.params                           # (fmus/common/native_step.py)
-            self._fmu_step = self.model._kernel.fmu_step(p.imu_position, p.gravity,
-                                                         self.sensor.params.rate_bias)
+        if self.model.native:         # the whole doStep in C (fmus/common/native_step.py)
+            p = self.model.params
+            self._fmu_step = self.model._kernel.fmu_step(p.imu_position, p.gravity)
+            self._sensor_block = kernel.SensorBlock(self._fmu_step, self.sensor)
             in_refs = [i for s in self._in for i in range(s.start, s.stop)]
             out_refs = [*range(self._out.start, self._out.stop),
                         *range(self._force.start, self._force.stop)]
@@ -66,12 +66,14 @@ class RigidBody(TableSlave):
         c = self._fmu_step
         self.model.adopt_kernel_step(c.x[:], c.held[:], c.out[:])
         self.model.time = c.time
+        self._sensor_block.take(self.sensor)
 
     def native_push(self):
         m, c = self.model, self._fmu_step
         c.x[:] = m.rho + m.omega
         c.held[:] = m._tau_in + (m._h_r,)
         c.time = m.time
+        self._sensor_block.give(self.sensor)
 
     def advance(self, t, h):
         v = self.values

@@ -75,11 +75,19 @@ def rotation_vector_to_mrp(v1: float, v2: float, v3: float) -> Vec3:
     return (v1 * k, v2 * k, v3 * k)
 
 
+BLOCK = 1024    # sensor samples whose errors are drawn and worked out together
+
+
 class Sensor:
-    """`measure(t, rho, omega) -> (rho_meas, omega_meas)`; call with non-decreasing `t`."""
+    """`measure(t, rho, omega) -> (rho_meas, omega_meas)`; call with non-decreasing `t`.
+
+    The errors are worked out a block of `BLOCK` samples at a time (`errors`, `block`): sample
+    k is the k-th six normals of the stream however they are drawn, so the values are those of
+    drawing each sample alone; the FMU's step in C reads the same block."""
 
     # tolerance (in sample periods) so that t = k * Ts computed with rounding maps to sample k
     _EPS = 1e-6
+    block_size = BLOCK
 
     def __init__(self, params: SensorParams | None = None, start_time: float = 0.0):
         self.params = p = params or SensorParams()
@@ -87,6 +95,8 @@ class Sensor:
         self.noisy = p.attitude_noise_std > 0.0 or p.rate_noise_std > 0.0
         self._rng = np.random.Generator(np.random.PCG64(p.seed)) if self.noisy else None
         self._k = -1                                    # index of the held sample
+        self.block = -1                                 # index of the block in `errors`
+        self.errors: list[tuple[Vec3, Vec3, Vec3]] = []  # (dtheta, drho, domega) per sample
         self._dtheta: Vec3 = (0.0, 0.0, 0.0)
         self._drho: Vec3 = (0.0, 0.0, 0.0)
         self._domega: Vec3 = p.rate_bias
@@ -96,14 +106,26 @@ class Sensor:
         k = math.floor((t - self.start_time) / p.sensor_sample_time + self._EPS)
         if k <= self._k:
             return
-        draws = self._rng.standard_normal((k - self._k) * 6)
-        n = [float(x) for x in draws[-6:]]
-        sa, sr = p.attitude_noise_std, p.rate_noise_std
-        self._dtheta = (sa * n[0], sa * n[1], sa * n[2])
-        self._drho = rotation_vector_to_mrp(*self._dtheta)
-        b = p.rate_bias
-        self._domega = (b[0] + sr * n[3], b[1] + sr * n[4], b[2] + sr * n[5])
+        block, i = divmod(k, self.block_size)
+        if block != self.block:
+            self._load(block)
+        self._dtheta, self._drho, self._domega = self.errors[i]
         self._k = k
+
+    def _load(self, block: int) -> None:
+        """The errors of samples `block * BLOCK` ... `(block + 1) * BLOCK - 1`; the blocks
+        before it are drawn first (skipped ones too: the stream is read in order)."""
+        while self.block < block:
+            draws = self._rng.standard_normal(6 * self.block_size)
+            self.block += 1
+        p = self.params
+        sa, sr, b = p.attitude_noise_std, p.rate_noise_std, p.rate_bias
+        errors = []
+        for n in draws.reshape(self.block_size, 6).tolist():
+            dtheta = (sa * n[0], sa * n[1], sa * n[2])
+            errors.append((dtheta, rotation_vector_to_mrp(*dtheta),
+                           (b[0] + sr * n[3], b[1] + sr * n[4], b[2] + sr * n[5])))
+        self.errors = errors
 
     def measure(self, t: float, rho: Vec3, omega: Vec3) -> tuple[Vec3, Vec3]:
         if self.noisy:
