@@ -29,6 +29,11 @@ HOW TO WRITE AN ADAPTER (`fmus/<name>/<name>_fmu.py`):
 Values live in one flat list `self.values`, indexed by value reference (= index in the table).
 `get(base)` returns a float (scalar) or list (vector), `put(base, v)` writes one.
 
+A model with a compiled step may also offer its whole doStep in C (docs/fmu_hosts.md, "the step
+in C"): `setup_model` calls `attach_native(step, ctx, in_refs, out_refs)`, and the adapter
+defines `native_pull` (Python model <- C context) and `native_push` (C context <- Python
+model); the harness calls them around every Python step and FMU state.
+
 Errors (pythonfmu 0.7.0 can return only fmi2OK, fmi2Discard and fmi2Fatal, docs/layout.md#f3):
 - a non-finite input, an input beyond its `limit`, or a `ValueError` (or `ArithmeticError`)
   raised by `advance`, is logged with FMU, variable, value
@@ -290,6 +295,8 @@ class TableSlave(Fmi2Slave):
 
     def _set_fmu_state(self, state):
         fmu_state.restore(self, state, self.setup_model)
+        if self._native is not None:            # the state's own C step and context
+            self._native.fill(self._native_desc)
         self._native_desc.enabled = int(self.ready and self._native is not None)
         self._sync_to_native()
 

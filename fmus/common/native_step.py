@@ -48,16 +48,22 @@ class Attached:
                  in_limits, out_refs, out_int, out_buffer=None):
         n_in, n_out = len(in_refs), len(out_refs)
         self.ctx = ctx
+        self._n = n_in, n_out
         self._in_ref = (ctypes.c_int * max(n_in, 1))(*in_refs)
         self._in_limit = (ctypes.c_double * max(n_in, 1))(*in_limits)
         self._out_ref = (ctypes.c_int * max(n_out, 1))(*out_refs)
         self._out_int = (ctypes.c_ubyte * max(n_out, 1))(*out_int)
         self._in = (ctypes.c_double * max(n_in, 1))()
         self.out = out_buffer if out_buffer is not None else (ctypes.c_double * max(n_out, 1))()
-        desc.values_step = ctypes.cast(values_lib.cosim_values_step, ctypes.c_void_p).value
-        desc.step = ctypes.cast(step, ctypes.c_void_p).value
-        desc.ctx = ctypes.addressof(ctx)
-        desc.n_in, desc.n_out = n_in, n_out
+        self._values_step = ctypes.cast(values_lib.cosim_values_step, ctypes.c_void_p).value
+        self._step = ctypes.cast(step, ctypes.c_void_p).value
+        self.fill(desc)
+
+    def fill(self, desc: Descriptor) -> None:
+        """Point `desc` at this step (also again, when an FMU state brings this one back)."""
+        desc.values_step, desc.step = self._values_step, self._step
+        desc.ctx = ctypes.addressof(self.ctx)
+        desc.n_in, desc.n_out = self._n
         desc.in_ref = ctypes.cast(self._in_ref, _I)
         desc.in_limit = ctypes.cast(self._in_limit, _D)
         desc.out_ref = ctypes.cast(self._out_ref, _I)
