@@ -24,7 +24,8 @@ of several runs is shown. Sections:
    step in C (docs/fmu_hosts.md) against the Python doStep (COSIM_STEP_IN_C=0), both paths.
 2. Where a step's time goes (one instrumented 10 s run per path): microseconds per 1 ms tick in
    each FMU's fmi2SetReal / fmi2DoStep / fmi2GetReal as the master calls them, the CSV row,
-   and the rest of the loop. The timers add about 0.1 us per call.
+   and the rest of the loop. The timers add about 0.1 us per call. In process each instance
+   steps by its own call here (its step in C, but not the one C call for all four).
 3. The per-FMU benchmarks (bench/bench_<name>.py, run from here): microseconds per doStep through
    fmpy, per controller sample for each algorithm, BEMT exact vs fast; then the controller in
    C (bench/bench_ftadrc_c.py without its Cortex-M4 part): ns per sample, target <= 2 us.
@@ -186,6 +187,9 @@ def bench_attribution(fmu_dir: Path, stop: float) -> dict:
                     return got
                 return (tput if put else None), tstep, (tget if get else None)
             inst.bind = timed_bind
+            # each instance by its own bound calls, so that they can be timed: in process its
+            # step in C without the one C call for all four (cosim/direct_tick.py)
+            inst.c_step_parts = lambda: None
             return inst
         return factory
 

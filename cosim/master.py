@@ -170,10 +170,10 @@ class _System:
             for ref in sc.references:
                 if ref.target.startswith(inst.name + "."):
                     w.ref_refs += fi.refs([ref.target.split(".", 1)[1]])
-                    w.ref_funcs.append(ref.value)
+                    w.ref_funcs.append(ref.function)
                     w.ref_slots.append(index[ref.target])
                     if ref.kind != "constant":       # constants are written once, below
-                        w.ref_timed.append((ref.value, index[ref.target]))
+                        w.ref_timed.append((ref.function, index[ref.target]))
             lo, hi = self.blocks[inst.name]
             w.out_refs = [fi.variable(name.split(".", 1)[1]).valueReference
                           for name in self.layout[lo:hi]]

@@ -20,9 +20,11 @@ def csv_line(row) -> bytes:
 
     orjson writes that form (the Ryu algorithm, as `repr` does) about 20x faster than joining
     `repr`s, which was a quarter of a simulated millisecond's cost. It writes NaN and inf as
-    `null`, so a row holding one (a failing step) is written with `repr` instead."""
-    if math.isfinite(sum(row)):   # inf and nan propagate; an overflowing sum just takes repr
-        return orjson.dumps(row)[1:-1] + b"\n"
+    `null`, so a row holding one (a failing step) is written with `repr` instead: found by the
+    letter n, which no number has (a byte search, cheaper than a sum of the row)."""
+    text = orjson.dumps(row)
+    if 110 not in text:           # b"n"
+        return text[1:-1] + b"\n"
     return (",".join(map(repr, row)) + "\n").encode()
 
 

@@ -5,6 +5,7 @@ import difflib
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Callable
 
 from fmus.signals import model as signal_model
 
@@ -87,10 +88,17 @@ class Reference:
     def value(self, t: float) -> float:
         """The signal at `t`: the same functions the Signals FMU computes (fmus/signals/model.py),
         so a system run with that FMU sees the same values."""
+        return self.function(t)
+
+    @cached_property
+    def function(self) -> Callable[[float], float]:
+        """`value` with the settings bound once (the master calls it every tick)."""
         s = self._s
         if self.kind == "constant":
-            return s["value"]
+            v = s["value"]
+            return lambda t: v
         if self.kind == "step":
-            return signal_model.step(t, s["initial"], s["final"], s["time"])
-        return signal_model.square(t, s["amplitude"], s["period"], s.get("offset", 0.0),
-                                   s.get("start", 0.0))
+            return lambda t, f=signal_model.step, a=s["initial"], b=s["final"], c=s["time"]: \
+                f(t, a, b, c)
+        return lambda t, f=signal_model.square, a=s["amplitude"], p=s["period"], \
+            o=s.get("offset", 0.0), st=s.get("start", 0.0): f(t, a, p, o, st)
