@@ -1,7 +1,6 @@
 """Results on disk: a CSV written as the run goes, and the run's metadata beside it."""
 from __future__ import annotations
 
-import csv
 import io
 import json
 import math
@@ -127,12 +126,16 @@ class Results:
 
     def __init__(self, case_dir: Path):
         self.case_dir = Path(case_dir)
-        # a writer that died leaves zero bytes after its last row (CsvRecorder)
+        # a writer that died leaves zero bytes after its last row (CsvRecorder), and perhaps
+        # part of a row: only whole lines are read
         text = (self.case_dir / "results.csv").read_text().rstrip("\0")
-        reader = csv.reader(io.StringIO(text, newline=""))
-        header = next(reader)
-        rows = [r for r in reader if len(r) == len(header)]
-        data = np.array(rows, dtype=float).reshape(len(rows), len(header))
+        header_end = text.find("\n")
+        header = (text if header_end < 0 else text[:header_end]).split(",")
+        body = text[header_end + 1:text.rfind("\n") + 1] if header_end >= 0 else ""
+        # numpy's C reader, about 2x csv.reader + np.array on this machine; it converts with
+        # Python's own correctly rounded string-to-double, so the doubles are those written
+        data = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2) if body.strip() else \
+            np.empty((0, len(header)))
         self.columns = {name: data[:, i] for i, name in enumerate(header)}
         self.run = self.read_run(self.case_dir)
 
