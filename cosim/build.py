@@ -10,8 +10,10 @@ from __future__ import annotations
 import hashlib
 import importlib
 import importlib.metadata
+import importlib.util
 import json
 import os
+import py_compile
 import subprocess
 import sys
 import tempfile
@@ -195,9 +197,27 @@ def _annotate_archive(built: Path, target: Path, interface, extra: dict[str, Pat
                 data = model_description.annotate(data, interface.VARIABLES, interface.DESCRIPTION,
                                                   version=fmu_version())
             dst.writestr(item, data)
+            if item.filename.startswith("resources/") and item.filename.endswith(".py"):
+                pyc_name, pyc = _bytecode(item.filename, data)
+                dst.writestr(pyc_name, pyc)
         for name, path in extra.items():
             dst.write(path, name)
     partial.replace(target)
+
+
+def _bytecode(name: str, source: bytes) -> tuple[str, bytes]:
+    """`(archive name, .pyc)` of the FMU's Python file `name`, for this Python. A host unpacks
+    an FMU afresh for each instance, where Python would compile every module the slave imports
+    again (about 0.1 s per instance here); this bytecode is checked against the source's hash
+    when it is imported (PEP 552), so an edited source is compiled as before, and another
+    Python version looks for its own and compiles."""
+    with tempfile.TemporaryDirectory(prefix="cosim_pyc_") as tmp:
+        src, pyc = Path(tmp) / "module.py", Path(tmp) / "module.pyc"
+        src.write_bytes(source)
+        py_compile.compile(str(src), cfile=str(pyc), dfile=name, doraise=True,
+                           invalidation_mode=py_compile.PycInvalidationMode.CHECKED_HASH)
+        cache = importlib.util.cache_from_source(name)        # .../__pycache__/x.cpython-3N.pyc
+        return cache, pyc.read_bytes()
 
 
 def build_fmus(out_dir: Path | str | None = None, names=None, force: bool = False,
