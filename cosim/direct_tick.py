@@ -13,7 +13,6 @@ inputs and outputs moved by the entry's own put and get.
 from __future__ import annotations
 
 import ctypes
-import os
 from pathlib import Path
 from typing import Sequence
 
@@ -39,10 +38,8 @@ def _ints(values: Sequence[int]):
 def fuse(plan: list[tuple], specs: Sequence[tuple], inputs: list, signals: list) -> list[tuple]:
     """The plan with groups of entries stepped in C. `specs[e]`: `(instance, input pairs
     (value reference, slot in inputs), output references, discrete outputs (slot, name))` of
-    `plan[e]`. The plan as it is if no instance has a step in C here, with COSIM_STEP_IN_C=0,
-    or without a compiler for direct_tick.c."""
-    if os.environ.get("COSIM_STEP_IN_C") == "0":
-        return plan
+    `plan[e]`. The plan as it is if no instance has a step in C here (`c_step_parts` says,
+    also whether COSIM_STEP_IN_C=0 turned it off), or without a compiler for direct_tick.c."""
     parts = [getattr(spec[0], "c_step_parts", lambda: None)() for spec in specs]
     if not any(parts):
         return plan

@@ -586,11 +586,20 @@ class MotorPropModel:
     def _step_native(self, h, duty, wind_ned, rho, omega, effectiveness) -> RotorOutputs:
         """`step` through the kernel; leaves the same attributes as the Python step (the slices
         are `kernel.OUT`)."""
-        state, out = self._kernel.step(h, self.omega_r + self.integ + self.ref, duty, wind_ned,
-                                       rho, omega, effectiveness)
+        state, out = self._kernel.step(h, self.kernel_state(), duty, wind_ned, rho, omega,
+                                       effectiveness)
         self.adopt_kernel_step(state, out)
         self.time += h
         return self.out
+
+    @property
+    def kernel(self):
+        """The compiled step (`kernel.MotorKernel`), or None."""
+        return self._kernel
+
+    def kernel_state(self) -> list:
+        """The state in the kernel's layout (kernel.py: `[*omega_r, *integ, *ref]`)."""
+        return self.omega_r + self.integ + self.ref
 
     def adopt_kernel_step(self, state, out) -> None:
         """Take a kernel step's end state and output block (also one the FMU ran in C)."""

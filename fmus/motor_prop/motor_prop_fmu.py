@@ -42,15 +42,15 @@ class MotorProp(TableSlave):
         # the compiled step if there is one for this platform (bundled by `cosim build`; an
         # FMU never compiles, this package used in-process may, into the user cache)
         source = os.path.join(self.resources, KERNEL_SOURCE) if self.resources else kernel.SOURCE
-        lib = self._kernel_lib = kernel.load(build_if_missing=not _FROM_FMU, source=source)
+        lib = kernel.load(build_if_missing=not _FROM_FMU, source=source)
         self.model = model.MotorPropModel(params, table, *(v[s] for s in self._in),
                                           kernel_lib=lib)
         v[self._compiled] = int(self.model.native)
         self.publish()
         if self.model.native:        # the whole doStep in C (fmus/common/native_step.py)
-            self._fmu_step = self.model._kernel.fmu_step()
+            self._fmu_step = self.model.kernel.fmu_step()
             in_refs = [i for s in self._in for i in range(s.start, s.stop)]
-            self.attach_native(self._kernel_lib.motor_fmu_step, self._fmu_step, in_refs,
+            self.attach_native(lib.motor_fmu_step, self._fmu_step, in_refs,
                                range(self._out.start, self._out.stop), self._fmu_step.out)
 
     def native_pull(self):
@@ -59,9 +59,8 @@ class MotorProp(TableSlave):
         self.model.time = c.time
 
     def native_push(self):
-        m, c = self.model, self._fmu_step
-        c.state[:] = m.omega_r + m.integ + m.ref
-        c.time = m.time
+        self._fmu_step.state[:] = self.model.kernel_state()
+        self._fmu_step.time = self.model.time
 
     def advance(self, t, h):
         v = self.values

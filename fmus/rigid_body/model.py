@@ -388,14 +388,22 @@ class RigidBodyModel:
     def _step_native(self, h, thrust, motor_torque, rotor_speed, tau_ext) -> None:
         """`step` through the kernel: the same state, outputs and errors as the Python step."""
         inputs = None if thrust is None else (thrust, motor_torque, rotor_speed, tau_ext)
-        status, x, held, out = self._kernel.step(h, self.rho + self.omega,
-                                                 self._tau_in + (self._h_r,), inputs)
+        status, x, held, out = self._kernel.step(h, *self.kernel_state(), inputs)
         if status == kernel.BAD_INPUTS:
             _check_finite(tuple(x), "inputs")
         if status == kernel.BAD_STATE:
             _check_finite(tuple(x), "state after the step")
         self.adopt_kernel_step(x, held, out)
         self.time += h
+
+    @property
+    def kernel(self):
+        """The compiled step (`kernel.RigidBodyKernel`), or None."""
+        return self._kernel
+
+    def kernel_state(self) -> tuple[tuple, tuple]:
+        """`(x, held)` in the kernel's layout: (rho, omega) and (tau, h_r)."""
+        return self.rho + self.omega, self._tau_in + (self._h_r,)
 
     def adopt_kernel_step(self, x, held, out) -> None:
         """Take a kernel step's state (rho, omega), held inputs (tau, h_r) and output block

@@ -45,7 +45,7 @@ class RigidBody(TableSlave):
         # the compiled step if there is one for this platform (bundled by `cosim build`; an
         # FMU never compiles, this package used in-process may, into the user cache)
         source = os.path.join(self.resources, KERNEL_SOURCE) if self.resources else kernel.SOURCE
-        lib = self._kernel_lib = kernel.load(build_if_missing=not _FROM_FMU, source=source)
+        lib = kernel.load(build_if_missing=not _FROM_FMU, source=source)
         self.model = model.RigidBodyModel(self.record(model.RigidBodyParams), self.start_time,
                                           kernel_lib=lib)
         self.values[self._compiled] = int(self.model.native)
@@ -55,7 +55,7 @@ class RigidBody(TableSlave):
         self.publish(self.start_time)
         if self.model.native:         # the whole doStep in C (fmus/common/native_step.py)
             p = self.model.params
-            self._fmu_step = self.model._kernel.fmu_step(p.imu_position, p.gravity)
+            self._fmu_step = self.model.kernel.fmu_step(p.imu_position, p.gravity)
             self._sensor_block = kernel.SensorBlock(self._fmu_step, self.sensor)
             in_refs = [i for s in self._in for i in range(s.start, s.stop)]
             out_refs = [*range(self._out.start, self._out.stop),
@@ -69,10 +69,9 @@ class RigidBody(TableSlave):
         self._sensor_block.take(self.sensor)
 
     def native_push(self):
-        m, c = self.model, self._fmu_step
-        c.x[:] = m.rho + m.omega
-        c.held[:] = m._tau_in + (m._h_r,)
-        c.time = m.time
+        c = self._fmu_step
+        c.x[:], c.held[:] = self.model.kernel_state()
+        c.time = self.model.time
         self._sensor_block.give(self.sensor)
 
     def advance(self, t, h):
