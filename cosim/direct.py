@@ -161,7 +161,7 @@ class DirectInstance(InstanceBase):
                                                            os.environ.get("COSIM_FMU_FAST")):
             return None         # (values_step is set when the slave's model attaches a C step)
         from fmus.common import native_step
-        call = native_step.in_process_call(desc, self.values, self.slave.resources)
+        call = native_step.in_process_call(desc, self.values)
         if call is not None:
             desc.host = 1
         return call

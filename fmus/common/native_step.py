@@ -33,12 +33,11 @@ class Descriptor(ctypes.Structure):
                 ("in_buf", _D), ("out_buf", _D), ("steps", ctypes.c_ulong)]
 
 
-def values_library(resources: str | None) -> ctypes.CDLL | None:
-    """The compiled values_step.c (in an FMU, the copy in its resources), or None."""
-    source = Path(resources) / "fmus/common/values_step.c" if resources else SOURCE
-    if not source.exists():
-        source = SOURCE
-    return native.load(source, build_if_missing=not resources or source == SOURCE)
+def values_library(build_if_missing: bool = True) -> ctypes.CDLL | None:
+    """The compiled values_step.c, or None. In an FMU this module is the copy in its
+    resources, and the library `cosim build` put beside it is used; an FMU never compiles
+    (`build_if_missing=False`), in process the user cache may (fmus.common.native)."""
+    return native.load(SOURCE, build_if_missing)
 
 
 class Attached:
@@ -72,7 +71,7 @@ class Attached:
         desc.out_buf = ctypes.cast(self.out, _D)
 
 
-def in_process_call(desc: Descriptor, values: list, resources: str | None = None):
+def in_process_call(desc: Descriptor, values: list):
     """`(values_step, arguments, t, h)` to call values_step in this process (cosim.direct):
     set `t.value` and `h.value`, then `values_step(*arguments, t, h)` returns 0 if the step was
     done in C. None without the library.
@@ -80,7 +79,7 @@ def in_process_call(desc: Descriptor, values: list, resources: str | None = None
     A PyDLL function: the call keeps the GIL (values_step uses the Python API). No argtypes:
     the arguments are ctypes objects made once, which ctypes passes as they are instead of
     converting each per call (fmus.common.native.untyped)."""
-    lib = values_library(resources)
+    lib = values_library()
     if lib is None:
         return None
     fn = ctypes.PyDLL(lib._name, handle=lib._handle).cosim_values_step
