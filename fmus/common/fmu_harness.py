@@ -190,7 +190,8 @@ class TableSlave(Fmi2Slave):
         if sorted(in_refs) != sorted(self._inputs):
             raise RuntimeError(f"{self.modelName}: the C step must read every input of the table")
         # an adapter imported by pythonfmu is a top-level module: an FMU, which never compiles
-        lib = native_step.values_library(build_if_missing="." in type(self).__module__)
+        lib = native_step.values_library(self.resources,
+                                         build_if_missing="." in type(self).__module__)
         if lib is None:
             return False
         # no limit: any finite value (inf is beyond the largest double)

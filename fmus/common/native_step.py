@@ -33,11 +33,14 @@ class Descriptor(ctypes.Structure):
                 ("in_buf", _D), ("out_buf", _D), ("steps", ctypes.c_ulong)]
 
 
-def values_library(build_if_missing: bool = True) -> ctypes.CDLL | None:
-    """The compiled values_step.c, or None. In an FMU this module is the copy in its
-    resources, and the library `cosim build` put beside it is used; an FMU never compiles
-    (`build_if_missing=False`), in process the user cache may (fmus.common.native)."""
-    return native.load(SOURCE, build_if_missing)
+def values_library(resources: str | None = None,
+                   build_if_missing: bool = True) -> ctypes.CDLL | None:
+    """The compiled values_step.c, or None: beside its copy in `resources` (an FMU instance's,
+    where `cosim build` put the library; the folder this module was imported from may be an
+    earlier instance's, since removed), else beside this module. An FMU never compiles
+    (`build_if_missing=False`); in process the user cache may (fmus.common.native)."""
+    source = Path(resources) / "fmus/common/values_step.c" if resources else SOURCE
+    return native.load(source, build_if_missing)
 
 
 class Attached:
@@ -79,7 +82,7 @@ def in_process_call(desc: Descriptor, values: list):
     A PyDLL function: the call keeps the GIL (values_step uses the Python API). No argtypes:
     the arguments are ctypes objects made once, which ctypes passes as they are instead of
     converting each per call (fmus.common.native.untyped)."""
-    lib = values_library()
+    lib = values_library(build_if_missing=True)
     if lib is None:
         return None
     fn = ctypes.PyDLL(lib._name, handle=lib._handle).cosim_values_step
