@@ -266,3 +266,30 @@ def test_every_shipped_scenario_is_the_same_without_compiled_steps(
         text[env] = (out.case_dir / "results.csv").read_text()
     assert len(text["1"].splitlines()) == 502
     assert text["1"] == text["0"]
+
+
+def test_a_run_failing_in_a_c_step_reports_as_before(tmp_path, fmu_paths, monkeypatch):
+    """A 9999 N m pitch torque from 0.5 s spins the airframe until the controller's rate input
+    passes its limit (1e4 rad/s) at 0.601 s: the C step declines, the Python doStep refuses
+    it with its message, and the run fails there, through fmpy and in process (one C call for
+    the four), with the same rows kept."""
+    from cosim import scenario as scenario_mod
+    from cosim.direct import direct_factory
+    from cosim.master import run_case
+    from cosim.runner import prepare
+    monkeypatch.delenv("COSIM_STEP_IN_C", raising=False)
+    path = tmp_path / "spin.toml"
+    path.write_text('base = "motor_fault"\nname = "spin"\nstop_time = 2.0\n[[events]]\n'
+                    'time = 0.5\nset = { "rigid_body.tau_ext[2]" = 9999.0 }\n')
+    fmu_dir = next(iter(fmu_paths.values())).parent
+    resolved, files = prepare(scenario_mod.load(path), fmu_dir)
+    outcomes = {label: run_case(resolved, "ftadrc", files, tmp_path / label,
+                                instance_factory=make)
+                for label, make in (("fmi", None), ("direct", direct_factory()))}
+    for o in outcomes.values():
+        assert o.status == "failed" and o.rows == 602 and o.end_time == pytest.approx(0.601)
+        assert "input omega_meas[2] = " in o.message and "at t = 0.601 s" in o.message
+        assert "allowed: -10000 to 10000 rad/s" in o.message
+    assert outcomes["fmi"].message == outcomes["direct"].message
+    assert (outcomes["fmi"].case_dir / "results.csv").read_bytes() == \
+        (outcomes["direct"].case_dir / "results.csv").read_bytes()
