@@ -69,7 +69,6 @@ class RigidBodyKernel:
         sensors: `SensorBlock`)."""
         return FmuStep(p=ctypes.cast(self._p, _D), imu=_V3(*imu_position), gravity=gravity)
 
-
     def step(self, h: float, x: tuple, held: tuple, inputs) -> tuple[int, list, list, list]:
         """`(status, new x, new held, out)`; on a status other than OK, the values the Python
         model would report in its error message instead of `new x`."""
